@@ -1,0 +1,56 @@
+#pragma once
+// Network samples on disk: HDF5 in the H5MD 1.1 layout (docs/file-format.md).
+#include <cstdint>
+#include <map>
+#include <string>
+#include <variant>
+
+#include "crnfrac/h5.hpp"
+#include "crnfrac/network.hpp"
+
+namespace crnfrac {
+
+// Free-form provenance and figures kept under /parameters as scalar attributes.
+using ParameterValue = std::variant<double, std::int64_t, std::string>;
+using Parameters = std::map<std::string, ParameterValue>;
+
+struct Sample {
+  Network network;
+  Parameters parameters;
+};
+
+// Writes to a temporary file beside `path` and renames it into place, so an interrupted write
+// never leaves a file that looks complete.
+void write_sample(const std::string& path, const Network& net, const Parameters& parameters);
+
+// Throws InputError naming the file and the missing or malformed object.
+Sample read_sample(const std::string& path);
+
+// H5MD pieces shared by every crnfrac file.
+void write_h5md_header(hid_t file);
+void write_parameters(hid_t file, const Parameters& parameters);
+void write_particles(hid_t file, const Network& net);  // /particles/network box, position, grip
+void write_bonds(hid_t file, const Network& net);      // /connectivity/bonds
+
+// Runs `write(file)` on a temporary HDF5 file and renames it to `path` when it returns.
+template <typename Fn>
+void write_atomically(const std::string& path, Fn&& write);
+void commit_temporary(const std::string& temporary, const std::string& path);
+std::string temporary_name(const std::string& path);
+
+template <typename Fn>
+void write_atomically(const std::string& path, Fn&& write) {
+  const std::string tmp = temporary_name(path);
+  try {
+    {
+      h5::Handle file = h5::create_file(tmp);
+      write(file.get());
+    }
+    commit_temporary(tmp, path);
+  } catch (...) {
+    std::remove(tmp.c_str());
+    throw;
+  }
+}
+
+}  // namespace crnfrac

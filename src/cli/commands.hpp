@@ -1,0 +1,14 @@
+#pragma once
+// One registration function per subcommand, each in its own file under src/cli/.
+#include <CLI/CLI.hpp>
+
+namespace crnfrac::cli {
+
+void add_lattice(CLI::App& app);
+void add_energy(CLI::App& app);
+void add_elastic(CLI::App& app);
+void add_griffith(CLI::App& app);
+void add_import(CLI::App& app);
+void add_export(CLI::App& app);
+
+}  // namespace crnfrac::cli

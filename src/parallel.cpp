@@ -1,0 +1,33 @@
+#include "crnfrac/parallel.hpp"
+
+#include <vector>
+
+#include "crnfrac/error.hpp"
+
+namespace crnfrac {
+
+int mpi_rank(MPI_Comm comm) {
+  int r = 0;
+  MPI_Comm_rank(comm, &r);
+  return r;
+}
+
+int mpi_size(MPI_Comm comm) {
+  int s = 1;
+  MPI_Comm_size(comm, &s);
+  return s;
+}
+
+void raise_if_any(MPI_Comm comm, const std::optional<std::string>& local_error) {
+  int mine = local_error ? mpi_rank(comm) : mpi_size(comm);
+  int first = 0;
+  MPI_Allreduce(&mine, &first, 1, MPI_INT, MPI_MIN, comm);
+  if (first == mpi_size(comm)) return;
+  int length = first == mpi_rank(comm) ? static_cast<int>(local_error->size()) : 0;
+  MPI_Bcast(&length, 1, MPI_INT, first, comm);
+  std::string message = first == mpi_rank(comm) ? *local_error : std::string(length, ' ');
+  MPI_Bcast(message.data(), length, MPI_CHAR, first, comm);
+  throw InputError(message);
+}
+
+}  // namespace crnfrac
