@@ -25,6 +25,10 @@ int main(int argc, char** argv) {
   crnfrac::cli::add_griffith(app);
   crnfrac::cli::add_import(app);
   crnfrac::cli::add_export(app);
+  crnfrac::cli::add_generate(app);
+  crnfrac::cli::add_rings(app);
+  crnfrac::cli::add_fracture(app);
+  crnfrac::cli::add_bench(app);
 
   int status = 0;
   try {

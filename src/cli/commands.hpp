@@ -10,5 +10,9 @@ void add_elastic(CLI::App& app);
 void add_griffith(CLI::App& app);
 void add_import(CLI::App& app);
 void add_export(CLI::App& app);
+void add_generate(CLI::App& app);
+void add_rings(CLI::App& app);
+void add_fracture(CLI::App& app);
+void add_bench(CLI::App& app);
 
 }  // namespace crnfrac::cli
