@@ -1,0 +1,70 @@
+#pragma once
+// Crack measurements of physics.md section 4, computed from when each bond broke: the main-crack
+// tip x_tip(t) (the furthest broken bond connected to the seed), its steady velocity, the
+// fracture-surface length L(t) = eps * (bonds broken since t = 0) and its smoothed rate, and the
+// branches off the main crack path. Everything is in reference (unstrained) coordinates.
+#include <cstdint>
+#include <limits>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "crnfrac/network.hpp"
+
+namespace crnfrac {
+
+inline constexpr double kIntact = std::numeric_limits<double>::infinity();
+
+struct CrackOptions {
+  double link_distance = 8.8;       // broken bonds whose midpoints are closer belong to one crack (2.2 a)
+  double off_midline_distance = 4;  // a broken bond further than this from y_mid is off the midline (a)
+  double transient_length = -1;     // tip advance left out at the start of the fit; < 0: W
+  double end_margin = -1;           // tip positions this close to the end are left out; < 0: W/4
+  double smoothing_time = -1;       // window of the dL/dt regression; < 0: time to advance 5 a at v
+  double a = 4.0;                   // bond length, the unit of the default smoothing
+  double eps = 5.0;                 // breaking length: L = eps * broken bonds
+};
+
+struct TipPoint {
+  double t, x, y;
+};
+
+struct Branch {
+  int bonds = 0;
+  double x_min = 0, x_max = 0;  // extent along the crack direction
+  double length = 0;            // eps * bonds
+  bool reaches_end = false;     // runs into the end zone of the sample
+};
+
+enum class CrackOutcome { arrested, through, branched };
+std::string to_string(CrackOutcome o);
+
+struct CrackReport {
+  double W = 0, y_mid = 0, x_seed_tip = 0, x_end = 0;
+  std::vector<TipPoint> tip;  // one point each time the main-crack tip moves forward
+  // Steady window and linear fit of x_tip(t) over it.
+  double window_t0 = 0, window_t1 = 0, window_x0 = 0, window_x1 = 0;
+  int window_points = 0;
+  double v = 0, v_err = 0;
+  // L(t) and smoothed dL/dt on a uniform grid of step dt_grid.
+  double dt_grid = 0;
+  std::vector<double> time, length, length_rate;
+  double length_rate_mean = 0, length_rate_rms = 0;  // over the steady window
+  int broken_total = 0, broken_off_midline = 0, main_path_bonds = 0;
+  std::vector<Branch> branches;  // off the main path, longest first
+  CrackOutcome outcome = CrackOutcome::arrested;
+};
+
+// `break_time` has one entry per bond: the time it broke, kIntact if it never did; `seed` flags
+// the bonds cut to seed the crack (their break time is ignored). Throws InputError if there is
+// no seed, or the steady window holds too few tip points for a fit (the crack arrested early).
+CrackReport measure_crack(const Network& reference, std::span<const double> break_time,
+                          std::span<const std::uint8_t> seed, double t_end, const CrackOptions& options);
+
+// Least-squares line through (x, y): slope, its standard error, intercept.
+struct LineFit {
+  double slope = 0, slope_err = 0, intercept = 0;
+};
+LineFit fit_line(std::span<const double> x, std::span<const double> y);
+
+}  // namespace crnfrac

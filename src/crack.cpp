@@ -1,0 +1,276 @@
+#include "crnfrac/crack.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <queue>
+#include <unordered_map>
+
+#include "crnfrac/error.hpp"
+
+namespace crnfrac {
+
+std::string to_string(CrackOutcome o) {
+  switch (o) {
+    case CrackOutcome::arrested: return "arrested";
+    case CrackOutcome::through: return "through";
+    case CrackOutcome::branched: return "branched";
+  }
+  return "?";
+}
+
+LineFit fit_line(std::span<const double> x, std::span<const double> y) {
+  const auto n = static_cast<double>(x.size());
+  const double mx = std::accumulate(x.begin(), x.end(), 0.0) / n;
+  const double my = std::accumulate(y.begin(), y.end(), 0.0) / n;
+  double sxx = 0, sxy = 0;
+  for (std::size_t i = 0; i < x.size(); ++i) {
+    sxx += (x[i] - mx) * (x[i] - mx);
+    sxy += (x[i] - mx) * (y[i] - my);
+  }
+  LineFit f;
+  f.slope = sxx > 0 ? sxy / sxx : 0.0;
+  f.intercept = my - f.slope * mx;
+  if (x.size() > 2 && sxx > 0) {
+    double ssr = 0;
+    for (std::size_t i = 0; i < x.size(); ++i) ssr += std::pow(y[i] - f.intercept - f.slope * x[i], 2);
+    f.slope_err = std::sqrt(ssr / (n - 2) / sxx);
+  }
+  return f;
+}
+
+namespace {
+
+// Broken bonds as points (their midpoints) linked when closer than a distance: a uniform grid
+// finds the neighbours, a union-find keeps the clusters with their furthest-forward member.
+class CrackGraph {
+public:
+  CrackGraph(std::vector<Vec2> midpoint, double link) : mid_(std::move(midpoint)), link_(link) {
+    parent_.resize(mid_.size());
+    std::iota(parent_.begin(), parent_.end(), 0);
+    front_ = parent_;
+    seeded_.assign(mid_.size(), 0);
+  }
+
+  // Adds bond b and links it to the broken bonds near it.
+  void add(std::int32_t b, bool seed) {
+    seeded_[b] = seed;
+    for (std::int32_t other : near(b)) unite(b, other);
+    cells_[cell_key(cell_of(mid_[b]))].push_back(b);
+  }
+
+  std::vector<std::int32_t> near(std::int32_t b) const {
+    std::vector<std::int32_t> out;
+    const auto [cx, cy] = cell_of(mid_[b]);
+    for (std::int64_t dx = -1; dx <= 1; ++dx)
+      for (std::int64_t dy = -1; dy <= 1; ++dy) {
+        auto it = cells_.find(cell_key({cx + dx, cy + dy}));
+        if (it == cells_.end()) continue;
+        for (std::int32_t o : it->second)
+          if (o != b && norm(mid_[o] - mid_[b]) < link_) out.push_back(o);
+      }
+    return out;
+  }
+
+  std::int32_t find(std::int32_t b) {
+    while (parent_[b] != b) b = parent_[b] = parent_[parent_[b]];
+    return b;
+  }
+  bool seeded(std::int32_t b) { return seeded_[find(b)] != 0; }
+  std::int32_t front(std::int32_t b) { return front_[find(b)]; }
+  const Vec2& midpoint(std::int32_t b) const { return mid_[b]; }
+
+private:
+  std::pair<std::int64_t, std::int64_t> cell_of(Vec2 p) const {
+    return {static_cast<std::int64_t>(std::floor(p.x / link_)), static_cast<std::int64_t>(std::floor(p.y / link_))};
+  }
+  static std::int64_t cell_key(std::pair<std::int64_t, std::int64_t> c) { return c.first * 1000003 + c.second; }
+  void unite(std::int32_t a, std::int32_t b) {
+    a = find(a), b = find(b);
+    if (a == b) return;
+    if (a > b) std::swap(a, b);  // deterministic root: the lower bond index
+    parent_[b] = a;
+    seeded_[a] = seeded_[a] || seeded_[b];
+    if (mid_[front_[b]].x > mid_[front_[a]].x) front_[a] = front_[b];
+  }
+
+  std::vector<Vec2> mid_;
+  double link_;
+  std::vector<std::int32_t> parent_, front_;
+  std::vector<std::uint8_t> seeded_;
+  std::unordered_map<std::int64_t, std::vector<std::int32_t>> cells_;
+};
+
+std::vector<Vec2> bond_midpoints(const Network& net) {
+  std::vector<Vec2> mid(net.bond_count());
+  for (std::size_t b = 0; b < net.bond_count(); ++b) {
+    Vec2 m = net.position[net.bonds[b][0]] + 0.5 * net.bond_vector(b);
+    if (net.box.periodic[0]) m.x -= net.box.length.x * std::floor(m.x / net.box.length.x);
+    mid[b] = m;
+  }
+  return mid;
+}
+
+// Shortest path through linked broken bonds (Dijkstra, Euclidean steps) from any of `sources`
+// to `target`, over the bonds flagged in `member`.
+std::vector<std::int32_t> shortest_path(const CrackGraph& g, const std::vector<std::int32_t>& sources, std::int32_t target,
+                                        const std::vector<std::uint8_t>& member) {
+  std::unordered_map<std::int32_t, double> dist;
+  std::unordered_map<std::int32_t, std::int32_t> prev;
+  using Item = std::pair<double, std::int32_t>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
+  for (std::int32_t s : sources) {
+    dist[s] = 0;
+    queue.push({0, s});
+  }
+  while (!queue.empty()) {
+    const auto [d, b] = queue.top();
+    queue.pop();
+    if (d > dist[b]) continue;
+    if (b == target) break;
+    for (std::int32_t o : g.near(b)) {
+      if (!member[o]) continue;
+      const double nd = d + norm(g.midpoint(o) - g.midpoint(b));
+      auto it = dist.find(o);
+      if (it == dist.end() || nd < it->second) {
+        dist[o] = nd;
+        prev[o] = b;
+        queue.push({nd, o});
+      }
+    }
+  }
+  std::vector<std::int32_t> path{target};
+  while (prev.count(path.back())) path.push_back(prev[path.back()]);
+  return path;
+}
+
+}  // namespace
+
+CrackReport measure_crack(const Network& net, std::span<const double> break_time, std::span<const std::uint8_t> seed,
+                          double t_end, const CrackOptions& opt) {
+  const std::size_t m = net.bond_count();
+  if (break_time.size() != m || seed.size() != m)
+    throw InputError(fmt::format("crack measurement: {} break times and {} seed flags for {} bonds", break_time.size(),
+                                 seed.size(), m));
+  CrackReport rep;
+  // Grip rows fix the strip's midline and width; without grips use the atoms' extent.
+  double top = 0, bottom = 0, y_lo = INFINITY, y_hi = -INFINITY, x_hi = -INFINITY;
+  int n_top = 0, n_bottom = 0;
+  for (std::size_t i = 0; i < net.atom_count(); ++i) {
+    const Vec2 p = net.position[i];
+    y_lo = std::min(y_lo, p.y), y_hi = std::max(y_hi, p.y), x_hi = std::max(x_hi, p.x);
+    if (!net.grip.empty() && net.grip[i] == Grip::top) top += p.y, ++n_top;
+    if (!net.grip.empty() && net.grip[i] == Grip::bottom) bottom += p.y, ++n_bottom;
+  }
+  const double y_top = n_top ? top / n_top : y_hi, y_bottom = n_bottom ? bottom / n_bottom : y_lo;
+  rep.W = y_top - y_bottom;
+  rep.y_mid = 0.5 * (y_top + y_bottom);
+  rep.x_end = net.box.periodic[0] ? net.box.length.x : x_hi;
+  const double transient = opt.transient_length >= 0 ? opt.transient_length : rep.W;
+  const double margin = opt.end_margin >= 0 ? opt.end_margin : rep.W / 4;
+
+  CrackGraph graph(bond_midpoints(net), opt.link_distance);
+  std::vector<std::int32_t> seeds, events;
+  for (std::size_t b = 0; b < m; ++b) {
+    if (seed[b]) seeds.push_back(static_cast<std::int32_t>(b));
+    else if (break_time[b] != kIntact) events.push_back(static_cast<std::int32_t>(b));
+  }
+  if (seeds.empty()) throw InputError("crack measurement: the run has no seed crack");
+  std::stable_sort(events.begin(), events.end(), [&](auto a, auto b) { return break_time[a] < break_time[b]; });
+  for (std::int32_t b : seeds) graph.add(b, true);
+  rep.x_seed_tip = graph.midpoint(graph.front(seeds.front())).x;
+  for (std::int32_t b : seeds) rep.x_seed_tip = std::max(rep.x_seed_tip, graph.midpoint(b).x);
+
+  double tip_x = rep.x_seed_tip;
+  for (std::int32_t b : events) {
+    graph.add(b, false);
+    if (!graph.seeded(b)) continue;
+    const std::int32_t f = graph.front(b);
+    if (graph.midpoint(f).x > tip_x) {
+      tip_x = graph.midpoint(f).x;
+      rep.tip.push_back({break_time[b], tip_x, graph.midpoint(f).y});
+    }
+  }
+
+  // Steady window: past the start-up transient, short of the end zone.
+  std::vector<double> ts, xs;
+  for (const TipPoint& p : rep.tip)
+    if (p.x >= rep.x_seed_tip + transient && p.x <= rep.x_end - margin) ts.push_back(p.t), xs.push_back(p.x);
+  if (ts.size() < 5)
+    throw InputError(fmt::format(
+        "crack measurement: the steady window (tip between x = {:.4g} and {:.4g}) holds {} tip points, fewer than 5: "
+        "the crack arrested at x = {:.4g} or the sample is too short for a transient of {:.4g}",
+        rep.x_seed_tip + transient, rep.x_end - margin, ts.size(), tip_x, transient));
+  const LineFit fit = fit_line(ts, xs);
+  rep.v = fit.slope, rep.v_err = fit.slope_err;
+  rep.window_t0 = ts.front(), rep.window_t1 = ts.back(), rep.window_x0 = xs.front(), rep.window_x1 = xs.back();
+  rep.window_points = static_cast<int>(ts.size());
+
+  // L(t) = eps * broken bonds since t = 0, and its rate from a moving linear regression.
+  const int grid = 1000;
+  rep.dt_grid = t_end / grid;
+  const double tau = opt.smoothing_time > 0 ? opt.smoothing_time : 5 * opt.a / rep.v;
+  std::size_t next = 0;
+  for (int k = 0; k <= grid; ++k) {
+    const double t = k * rep.dt_grid;
+    while (next < events.size() && break_time[events[next]] <= t) ++next;
+    rep.time.push_back(t);
+    rep.length.push_back(opt.eps * static_cast<double>(next));
+  }
+  const int half = std::max(1, static_cast<int>(std::lround(0.5 * tau / rep.dt_grid)));
+  rep.length_rate.resize(rep.time.size());
+  double sum = 0, sum2 = 0;
+  int count = 0;
+  for (int k = 0; k <= grid; ++k) {
+    const int lo = std::max(0, k - half), hi = std::min(grid, k + half);
+    rep.length_rate[k] = fit_line(std::span(rep.time).subspan(lo, hi - lo + 1), std::span(rep.length).subspan(lo, hi - lo + 1)).slope;
+    if (rep.time[k] >= rep.window_t0 && rep.time[k] <= rep.window_t1) sum += rep.length_rate[k], sum2 += std::pow(rep.length_rate[k], 2), ++count;
+  }
+  rep.length_rate_mean = count ? sum / count : 0.0;
+  rep.length_rate_rms = count ? std::sqrt(std::max(0.0, sum2 / count - rep.length_rate_mean * rep.length_rate_mean)) : 0.0;
+
+  // Main path from the seed tip to the tip; the rest of the broken bonds form the branches.
+  std::vector<std::uint8_t> broken(m, 0), on_path(m, 0);
+  for (std::int32_t b : seeds) broken[b] = 1;
+  for (std::int32_t b : events) broken[b] = 1;
+  std::vector<std::int32_t> seed_front;
+  for (std::int32_t b : seeds)
+    if (graph.midpoint(b).x >= rep.x_seed_tip - opt.link_distance) seed_front.push_back(b);
+  const std::int32_t tip_bond = graph.front(seeds.front());
+  for (std::int32_t b : shortest_path(graph, seed_front, tip_bond, broken)) on_path[b] = 1;
+  for (std::int32_t b : seeds) on_path[b] = 1;
+  rep.broken_total = static_cast<int>(events.size());
+  for (std::int32_t b : events) {
+    rep.main_path_bonds += on_path[b];
+    rep.broken_off_midline += std::abs(graph.midpoint(b).y - rep.y_mid) > opt.off_midline_distance;
+  }
+
+  std::vector<std::uint8_t> done(m, 0);
+  for (std::int32_t start : events) {
+    if (on_path[start] || done[start]) continue;
+    Branch br{0, INFINITY, -INFINITY, 0, false};
+    std::vector<std::int32_t> stack{start};
+    done[start] = 1;
+    while (!stack.empty()) {
+      const std::int32_t b = stack.back();
+      stack.pop_back();
+      ++br.bonds;
+      br.x_min = std::min(br.x_min, graph.midpoint(b).x), br.x_max = std::max(br.x_max, graph.midpoint(b).x);
+      for (std::int32_t o : graph.near(b))
+        if (broken[o] && !on_path[o] && !done[o]) done[o] = 1, stack.push_back(o);
+    }
+    br.length = opt.eps * br.bonds;
+    br.reaches_end = br.x_max >= rep.x_end - margin;
+    rep.branches.push_back(br);
+  }
+  std::stable_sort(rep.branches.begin(), rep.branches.end(), [](const Branch& a, const Branch& b) { return a.bonds > b.bonds; });
+
+  const bool through = tip_x >= rep.x_end - margin;
+  const bool macro = std::any_of(rep.branches.begin(), rep.branches.end(), [](const Branch& b) { return b.reaches_end; });
+  rep.outcome = macro ? CrackOutcome::branched : through ? CrackOutcome::through : CrackOutcome::arrested;
+  return rep;
+}
+
+}  // namespace crnfrac

@@ -1,0 +1,83 @@
+// Crack measurements on prescribed break histories, where v, L(t) and the branches are known.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "crnfrac/crack.hpp"
+#include "crnfrac/error.hpp"
+#include "crnfrac/lattice.hpp"
+
+using namespace crnfrac;
+
+namespace {
+
+struct StraightCrack {
+  Network net = make_honeycomb({.width = 22, .length = 80});
+  std::vector<double> when = std::vector<double>(net.bond_count(), kIntact);
+  std::vector<std::uint8_t> seed = std::vector<std::uint8_t>(net.bond_count(), 0);
+  double y_mid = 0.5 * net.box.length.y;
+
+  Vec2 midpoint(std::size_t b) const { return net.position[net.bonds[b][0]] + 0.5 * net.bond_vector(b); }
+
+  // Seed the midline bonds with x < x_seed; the rest of the midline breaks at speed v.
+  StraightCrack(double x_seed, double v) {
+    for (std::size_t b = 0; b < net.bond_count(); ++b) {
+      const Vec2 m = midpoint(b);
+      if (std::abs(m.y - y_mid) > 1e-9) continue;
+      if (m.x < x_seed) seed[b] = 1;
+      else when[b] = (m.x - x_seed) / v;
+    }
+  }
+};
+
+}  // namespace
+
+TEST(Crack, StraightZigzagCrackHasExactVelocityAndSurfaceRate) {
+  const double v = 1.1;
+  StraightCrack c(60.0, v);
+  const CrackReport r = measure_crack(c.net, c.when, c.seed, 400.0, {});
+  EXPECT_NEAR(r.v, v, 1e-9);
+  EXPECT_LT(r.v_err, 1e-9);
+  EXPECT_NEAR(r.W, c.net.box.length.y, 1e-9);
+  EXPECT_GT(r.window_x0, r.x_seed_tip + r.W - 1e-9);
+  EXPECT_EQ(r.broken_off_midline, 0);
+  EXPECT_TRUE(r.branches.empty());
+  EXPECT_EQ(r.outcome, CrackOutcome::through);
+  // One vertical bond per sqrt(3) a along a zigzag midline: dL/dt = eps v / (sqrt(3) a).
+  EXPECT_NEAR(r.length_rate_mean / v, 5.0 / (std::sqrt(3.0) * 4.0), 0.02);
+}
+
+TEST(Crack, SideBranchIsFoundAndMeasured) {
+  StraightCrack c(60.0, 1.0);
+  // A branch of bonds climbing away from the midline around x = 200, broken at t = 150.
+  int added = 0;
+  for (std::size_t b = 0; b < c.net.bond_count(); ++b) {
+    const Vec2 m = c.midpoint(b);
+    const double dy = m.y - c.y_mid;
+    if (dy > 4.5 && dy < 25 && std::abs(m.x - (200 + dy)) < 3.5) c.when[b] = 150.0, ++added;
+  }
+  ASSERT_GT(added, 3);
+  const CrackReport r = measure_crack(c.net, c.when, c.seed, 400.0, {});
+  ASSERT_EQ(r.branches.size(), 1u);
+  EXPECT_EQ(r.branches[0].bonds, added);
+  EXPECT_FALSE(r.branches[0].reaches_end);
+  EXPECT_EQ(r.broken_off_midline, added);
+  EXPECT_EQ(r.outcome, CrackOutcome::through);
+}
+
+TEST(Crack, ArrestedCrackHasNoSteadyWindow) {
+  StraightCrack c(60.0, 1.0);
+  for (std::size_t b = 0; b < c.net.bond_count(); ++b)
+    if (c.when[b] > 30.0) c.when[b] = kIntact;
+  EXPECT_THROW(measure_crack(c.net, c.when, c.seed, 400.0, {}), InputError);
+  std::vector<std::uint8_t> no_seed(c.net.bond_count(), 0);
+  EXPECT_THROW(measure_crack(c.net, c.when, no_seed, 400.0, {}), InputError);
+}
+
+TEST(Crack, LineFitRecoversSlopeAndError) {
+  const std::vector<double> x{0, 1, 2, 3, 4}, y{1, 3, 5, 7, 9};
+  const LineFit f = fit_line(x, y);
+  EXPECT_DOUBLE_EQ(f.slope, 2.0);
+  EXPECT_DOUBLE_EQ(f.intercept, 1.0);
+  EXPECT_NEAR(f.slope_err, 0.0, 1e-12);
+}
