@@ -11,8 +11,12 @@
 namespace crnfrac {
 
 Vec2 Box::minimum_image(Vec2 d) const {
+  if (periodic[1]) {
+    const double images = std::nearbyint(d.y / length.y);
+    d.y -= length.y * images;
+    d.x -= tilt * images;
+  }
   if (periodic[0]) d.x -= length.x * std::nearbyint(d.x / length.x);
-  if (periodic[1]) d.y -= length.y * std::nearbyint(d.y / length.y);
   return d;
 }
 

@@ -13,6 +13,9 @@ namespace crnfrac {
 struct Box {
   Vec2 length{0.0, 0.0};
   std::array<bool, 2> periodic{true, false};
+  // x offset of the +y periodic image: a sheared cell with edges (Lx, 0) and (tilt, Ly). Only
+  // statics (simple-shear elastic constants, box relaxation) set it; samples keep tilt = 0.
+  double tilt = 0.0;
 
   // Shortest image of a separation vector along the periodic axes.
   Vec2 minimum_image(Vec2 d) const;
