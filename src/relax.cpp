@@ -1,0 +1,139 @@
+// FIRE 2.0 (Bitzek et al., PRL 97, 170201 (2006); Guenole et al., Comput. Mater. Sci. 175,
+// 109584 (2020)) with semi-implicit Euler steps. The box, when relaxed, adds up to three
+// degrees of freedom: eta = e * sqrt(area) for the strains e_xx, e_yy and the simple shear,
+// whose generalised forces -dE/d(eta) are virial components / sqrt(area). That scaling gives
+// the box modes a stiffness of order the elastic moduli, i.e. inside the atomic spectrum.
+#include "crnfrac/relax.hpp"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <stdexcept>
+
+namespace crnfrac {
+
+void deform(Network& net, const Deformation& F) {
+  for (Vec2& r : net.position) r = {F.xx * r.x + F.xy * r.y, F.yy * r.y};
+  Box& box = net.box;
+  box.tilt = F.xx * box.tilt + F.xy * box.length.y;
+  box.length = {F.xx * box.length.x, F.yy * box.length.y};
+}
+
+namespace {
+
+// FIRE 2.0 constants, as recommended in Guenole et al. (2020), Table 1.
+constexpr int kMinSteps = 5;         // N_min: steps with P > 0 before dt may grow
+constexpr int kDelaySteps = 20;      // no dt decrease in the first steps
+constexpr double kGrow = 1.1, kShrink = 0.5;
+constexpr double kAlphaStart = 0.1, kAlphaShrink = 0.99;
+
+enum BoxDof { kStrainXX, kStrainYY, kShear };
+
+struct State {
+  std::vector<Vec2> force;
+  std::array<double, 3> box_force{};
+  ForceResult result;
+};
+
+}  // namespace
+
+RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& model, const RelaxOptions& options) {
+  const std::size_t n = net.atom_count();
+  if (!options.frozen.empty() && options.frozen.size() != n)
+    throw std::invalid_argument("relax: frozen mask size differs from the atom count");
+  if (!options.broken.empty() && options.broken.size() != net.bond_count())
+    throw std::invalid_argument("relax: broken mask size differs from the bond count");
+  if (options.relax_shear && !(net.box.periodic[0] && net.box.periodic[1]))
+    throw std::invalid_argument("relax: shear relaxation needs a box periodic in x and y");
+  const std::array<bool, 3> box_free{options.relax_box && net.box.periodic[0],
+                                     options.relax_box && net.box.periodic[1], options.relax_shear};
+  auto is_frozen = [&](std::size_t i) { return !options.frozen.empty() && options.frozen[i] != 0; };
+
+  State s;
+  s.force.resize(n);
+  double max_force = 0.0;
+  auto compute = [&] {
+    s.result = evaluate(net, angles, model, s.force, options.broken);
+    max_force = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (is_frozen(i)) s.force[i] = {};
+      max_force = std::max(max_force, norm(s.force[i]));
+    }
+    const double scale = 1.0 / std::sqrt(net.box.area());
+    const Virial& w = s.result.virial;
+    const std::array<double, 3> generalised{w.xx, w.yy, 0.5 * (w.xy + w.yx)};
+    for (int k = 0; k < 3; ++k) {
+      s.box_force[k] = box_free[k] ? generalised[k] * scale : 0.0;
+      max_force = std::max(max_force, std::abs(s.box_force[k]));
+    }
+  };
+
+  // Time step from the honeycomb's highest phonon, omega^2 = (3 k_r + 13.5 k_theta / a^2) / m
+  // (physics.md section 1); dt_max stays below the symplectic-Euler limit 2 / omega.
+  const double omega_max = std::sqrt((3.0 * model.k_r + 13.5 * model.k_theta / (model.a * model.a)) / model.mass);
+  const double dt_max = 1.0 / omega_max, dt_min = 0.02 * dt_max;
+  const double max_move = 0.05 * model.a;  // per step, guards against wild first steps
+  double dt = 0.1 * dt_max, alpha = kAlphaStart;
+  int positive_steps = 0;
+
+  std::vector<Vec2> vel(n);
+  std::array<double, 3> box_vel{};
+  compute();
+  RelaxResult out;
+  for (out.steps = 0; out.steps < options.max_steps && max_force >= options.force_tolerance; ++out.steps) {
+    double power = 0.0;
+    for (std::size_t i = 0; i < n; ++i) power += dot(s.force[i], vel[i]);
+    for (int k = 0; k < 3; ++k) power += s.box_force[k] * box_vel[k];
+    if (power > 0.0) {
+      if (++positive_steps > kMinSteps) {
+        dt = std::min(dt * kGrow, dt_max);
+        alpha *= kAlphaShrink;
+      }
+    } else {
+      positive_steps = 0;
+      if (out.steps >= kDelaySteps) {
+        dt = std::max(dt * kShrink, dt_min);
+        alpha = kAlphaStart;
+      }
+      // Step back half a step (FIRE 2.0) and stop.
+      for (std::size_t i = 0; i < n; ++i) net.position[i] -= (0.5 * dt) * vel[i];
+      std::fill(vel.begin(), vel.end(), Vec2{});
+      box_vel = {};
+    }
+
+    // Semi-implicit Euler velocity update, then FIRE's mixing toward the force direction.
+    double v2 = 0.0, f2 = 0.0;
+    for (std::size_t i = 0; i < n; ++i) {
+      vel[i] += (dt / model.mass) * s.force[i];
+      v2 += dot(vel[i], vel[i]);
+      f2 += dot(s.force[i], s.force[i]);
+    }
+    for (int k = 0; k < 3; ++k) {
+      box_vel[k] += (dt / model.mass) * s.box_force[k];
+      v2 += box_vel[k] * box_vel[k];
+      f2 += s.box_force[k] * s.box_force[k];
+    }
+    if (f2 > 0.0) {
+      const double mix = alpha * std::sqrt(v2 / f2);
+      for (std::size_t i = 0; i < n; ++i) vel[i] = (1.0 - alpha) * vel[i] + mix * s.force[i];
+      for (int k = 0; k < 3; ++k) box_vel[k] = (1.0 - alpha) * box_vel[k] + mix * s.box_force[k];
+    }
+
+    double fastest = 0.0;
+    for (std::size_t i = 0; i < n; ++i) fastest = std::max(fastest, norm(vel[i]));
+    for (int k = 0; k < 3; ++k) fastest = std::max(fastest, std::abs(box_vel[k]));
+    const double step = fastest * dt > max_move ? max_move / fastest : dt;
+    for (std::size_t i = 0; i < n; ++i) net.position[i] += step * vel[i];
+    if (box_free[kStrainXX] || box_free[kStrainYY] || box_free[kShear]) {
+      const double scale = step / std::sqrt(net.box.area());
+      deform(net, {1.0 + scale * box_vel[kStrainXX], scale * box_vel[kShear], 1.0 + scale * box_vel[kStrainYY]});
+    }
+    compute();
+  }
+  out.max_force = max_force;
+  out.converged = max_force < options.force_tolerance;
+  out.energy = s.result.energy;
+  return out;
+}
+
+}  // namespace crnfrac
