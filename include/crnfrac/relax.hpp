@@ -17,8 +17,8 @@ struct RelaxOptions {
   int max_steps = 200000;
   bool relax_box = false;    // relax periodic box lengths to zero normal stress (atoms follow affinely)
   bool relax_shear = false;  // also relax the tilt to zero shear stress (needs x and y periodic)
-  std::span<const std::uint8_t> frozen;  // empty, or one flag per atom: held in place
-  std::span<const std::uint8_t> broken;  // empty, or one flag per bond (see evaluate)
+  std::span<const std::uint8_t> frozen{};  // empty, or one flag per atom: held in place
+  std::span<const std::uint8_t> broken{};  // empty, or one flag per bond (see evaluate)
 };
 
 struct RelaxResult {
