@@ -1,0 +1,28 @@
+#pragma once
+// Domain decomposition of a network into P strips ordered along x (the crack direction), each
+// spanning the full height: METIS partitions a coarse periodic ring of x columns, so every part
+// is an arc of columns (a strip) with exactly two neighbours (docs/fracture.md, "Decomposition").
+#include <mpi.h>
+
+#include <cstdint>
+#include <vector>
+
+#include "crnfrac/network.hpp"
+
+namespace crnfrac {
+
+struct StripPartition {
+  int parts = 1;
+  std::vector<std::int32_t> owner;        // strip (= rank) of every atom, strips numbered along x
+  std::vector<std::int64_t> atoms;        // atoms per strip
+  std::int64_t edge_cut = 0;              // bonds joining atoms of different strips
+  double imbalance = 0.0;                 // max atoms / mean atoms - 1
+  int columns = 0;                        // vertices of the column graph given to METIS
+};
+
+// Collective over `comm` (rank 0 runs METIS, the result is broadcast, so every rank holds the
+// same partition). Throws InputError on every rank if the network cannot be cut into `parts`
+// strips balanced within `tolerance` (a fraction of the mean).
+StripPartition partition_strips(const Network& net, int parts, MPI_Comm comm, double tolerance = 0.02);
+
+}  // namespace crnfrac

@@ -1,0 +1,51 @@
+#pragma once
+// What one rank holds of the network (its strip's atoms plus ghost atoms two bonds deep, and
+// every bond and angle that acts on an owned atom) and the non-blocking halo exchange that keeps
+// the ghosts' positions and velocities bitwise equal to their owners' copies.
+#include <mpi.h>
+
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "crnfrac/decomposition.hpp"
+
+namespace crnfrac {
+
+struct LocalDomain {
+  int rank = 0;
+  int ranks = 1;
+  std::int32_t owned = 0;                  // local atoms [0, owned) are owned, the rest are ghosts
+  std::vector<std::int32_t> global_atom;   // global index of every local atom, ascending in each part
+  std::vector<std::int32_t> global_bond;   // ascending global indices of the bonds held here
+  std::vector<std::int32_t> global_angle;  // ascending indices into the global angle list
+  struct Neighbour {
+    int rank = 0;
+    std::vector<std::int32_t> send;  // owned local atoms the neighbour holds as ghosts
+    std::vector<std::int32_t> recv;  // ghost local atoms owned by the neighbour
+  };
+  std::vector<Neighbour> neighbours;       // ascending rank
+
+  std::int32_t ghosts() const { return static_cast<std::int32_t>(global_atom.size()) - owned; }
+};
+
+// Collective. Throws InputError on every rank if some rank would need ghosts from a strip other
+// than its two neighbours (the strips are then narrower than the two-bond ghost depth).
+LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
+                               MPI_Comm comm);
+
+// Sends the owned entries of `fields` that neighbours hold as ghosts and receives the ghost
+// entries, all fields in one message per neighbour (MPI_Isend/MPI_Irecv).
+class HaloExchange {
+public:
+  HaloExchange(const LocalDomain& domain, MPI_Comm comm);
+  void exchange(std::span<double* const> fields);
+
+private:
+  const LocalDomain& domain_;
+  MPI_Comm comm_;
+  std::vector<std::vector<double>> send_buffer_, recv_buffer_;
+  std::vector<MPI_Request> requests_;
+};
+
+}  // namespace crnfrac

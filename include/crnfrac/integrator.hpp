@@ -1,0 +1,98 @@
+#pragma once
+// Time integration and strip loading. Dynamics advances one rank's part of the network with
+// semi-implicit (symplectic) Euler: v += dt F(x, v) / m; x += dt v; halo exchange; the break check
+// runs at the start of the next force evaluation, i.e. on the updated positions. Grip atoms
+// (and any other frozen atom) keep their positions and zero velocity. The loading helpers act on
+// the global network before the run starts (physics.md section 1, "Strip geometry").
+#include <mpi.h>
+
+#include <cstdint>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "crnfrac/md_kernel.hpp"
+
+namespace crnfrac {
+
+struct DynamicsParams {
+  KernelParams kernel;
+  double dt = 0.02;
+};
+
+struct Observables {
+  std::int64_t step = 0;
+  double time = 0.0;
+  double kinetic = 0.0, potential = 0.0, dissipated = 0.0, removed_at_breaks = 0.0;
+  double total() const { return kinetic + potential + dissipated + removed_at_breaks; }
+  std::int64_t broken_bonds = 0;
+  double tip_x = 0.0;  // largest wrapped x of a broken bond's midpoint (0 if none)
+  double momentum_x = 0.0, momentum_y = 0.0;
+};
+
+// Global state in global atom and bond order (gathered on every rank, or given to restart).
+struct GlobalState {
+  std::vector<Vec2> position, velocity;
+  std::vector<std::uint8_t> broken;
+  std::int64_t step = 0;
+  double dissipated_per_dt = 0.0, removed = 0.0;  // accumulators (per-rank parts summed)
+};
+
+class Dynamics {
+public:
+  // `net` holds the starting positions (also the reference for periodic images), `frozen` one
+  // flag per atom (or empty), `velocity` one per atom (or empty: at rest), `broken` one per bond.
+  Dynamics(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
+           const DynamicsParams& params, std::span<const std::uint8_t> frozen, std::span<const Vec2> velocity,
+           std::span<const std::uint8_t> broken, MPI_Comm comm);
+
+  void step();                        // one time step
+  Observables observe();              // collective; valid between steps
+  GlobalState gather_state() const;   // collective, full arrays on every rank
+  // Positions / broken flags of what this rank owns (atoms) or counts (bonds), with global indices.
+  void owned_positions(std::vector<std::int32_t>& index, std::vector<double>& xy) const;
+  void counted_broken(std::vector<std::int32_t>& index, std::vector<std::int8_t>& flag) const;
+  // Collective: every rank holding a bond has the same broken flag (throws std::logic_error).
+  void verify_break_consistency() const;
+  void restore(const GlobalState& state);  // positions, velocities, flags, step counter, accumulators
+
+  std::int64_t step_count() const { return step_; }
+  double time() const { return static_cast<double>(step_) * params_.dt; }
+  const LocalDomain& domain() const { return domain_; }
+  const BondKernel& kernel() const { return kernel_; }
+  double force_seconds() const { return force_seconds_; }
+  double halo_seconds() const { return halo_seconds_; }
+  std::size_t memory_bytes() const;
+
+private:
+  void refresh_forces();
+  MPI_Comm comm_;
+  DynamicsParams params_;
+  std::size_t global_atoms_ = 0, global_bonds_ = 0;
+  double box_x_ = 0.0;
+  LocalDomain domain_;
+  HaloExchange halo_;
+  BondKernel kernel_;
+  AtomState state_;
+  std::vector<double> fx_, fy_, dt_over_m_;
+  std::vector<double> bond_mid_x_;  // wrapped reference midpoint x of every local bond (tip position)
+  bool forces_fresh_ = false;       // fx_/fy_ hold F(x, v) of the current state
+  std::int64_t step_ = 0;
+  double force_seconds_ = 0.0, halo_seconds_ = 0.0;
+};
+
+// Stability limit of semi-implicit Euler for the honeycomb's highest mode with the Kelvin
+// dashpot: omega^2 = 3 k_r/m + 13.5 k_theta/(m a^2), dt_max = -eta + sqrt(eta^2 + 4/omega^2).
+double stable_dt(const Model& model, double eta);
+
+// y <- y + delta (y - y_mid) / W with y_mid, W from the grip rows (mean bottom/top grip y).
+void apply_affine_strain(Network& net, double delta);
+// Grip rows' mean y: {bottom, top}; InputError naming `source` if a row is missing.
+std::pair<double, double> grip_levels(const Network& net, const std::string& source);
+// Bonds crossing y_mid whose reference midpoint x (wrapped) is below crack_length.
+std::vector<std::uint8_t> seed_crack(const Network& net, double crack_length);
+std::vector<std::uint8_t> grip_mask(const Network& net);
+// Largest bond length / eps over intact bonds (1 or more: something would break).
+double max_stretch(const Network& net, const Model& model, std::span<const std::uint8_t> broken = {});
+
+}  // namespace crnfrac

@@ -1,0 +1,132 @@
+#include "crnfrac/halo.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <optional>
+#include <set>
+#include <string>
+
+#include "crnfrac/error.hpp"
+#include "crnfrac/parallel.hpp"
+
+namespace crnfrac {
+
+namespace {
+
+// The terms a rank needs: every angle with an owned atom, every bond with an owned end or in
+// such an angle. Their atoms are the owned atoms plus ghosts at most two bonds away.
+struct NeededTerms {
+  std::vector<std::int32_t> bonds, angles;
+  std::vector<std::int32_t> ghosts;  // ascending global index
+};
+
+NeededTerms needed_terms(const Network& net, const std::vector<Angle>& angles, const std::vector<std::int32_t>& owner,
+                         int rank) {
+  NeededTerms out;
+  std::vector<std::uint8_t> bond_needed(net.bond_count(), 0), atom_needed(net.atom_count(), 0);
+  for (std::size_t a = 0; a < angles.size(); ++a) {
+    const Angle& g = angles[a];
+    if (owner[g.vertex] == rank || owner[g.end1] == rank || owner[g.end2] == rank) {
+      out.angles.push_back(static_cast<std::int32_t>(a));
+      bond_needed[g.bond1] = bond_needed[g.bond2] = 1;
+    }
+  }
+  for (std::size_t b = 0; b < net.bond_count(); ++b) {
+    const auto [i, j] = net.bonds[b];
+    if (owner[i] == rank || owner[j] == rank) bond_needed[b] = 1;
+    if (!bond_needed[b]) continue;
+    out.bonds.push_back(static_cast<std::int32_t>(b));
+    atom_needed[i] = atom_needed[j] = 1;
+  }
+  for (std::size_t i = 0; i < net.atom_count(); ++i)
+    if (atom_needed[i] && owner[i] != rank) out.ghosts.push_back(static_cast<std::int32_t>(i));
+  return out;
+}
+
+}  // namespace
+
+LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
+                               MPI_Comm comm) {
+  LocalDomain d;
+  d.rank = mpi_rank(comm);
+  d.ranks = mpi_size(comm);
+  const auto& owner = partition.owner;
+  const NeededTerms mine = needed_terms(net, angles, owner, d.rank);
+  for (std::size_t i = 0; i < net.atom_count(); ++i)
+    if (owner[i] == d.rank) d.global_atom.push_back(static_cast<std::int32_t>(i));
+  d.owned = static_cast<std::int32_t>(d.global_atom.size());
+  d.global_atom.insert(d.global_atom.end(), mine.ghosts.begin(), mine.ghosts.end());
+  d.global_bond = mine.bonds;
+  d.global_angle = mine.angles;
+
+  std::set<int> ghost_owners;
+  for (auto g : mine.ghosts) ghost_owners.insert(owner[g]);
+  std::set<int> allowed;
+  if (d.ranks > 1) {
+    allowed.insert((d.rank + 1) % d.ranks);
+    allowed.insert((d.rank + d.ranks - 1) % d.ranks);
+  }
+  std::optional<std::string> error;
+  for (int q : ghost_owners)
+    if (!allowed.count(q))
+      error = fmt::format("decomposition: with {} ranks strip {} needs ghost atoms from strip {}, which is not its "
+                          "neighbour: the strips are narrower than the two-bond ghost depth; use fewer ranks",
+                          d.ranks, d.rank, q);
+  raise_if_any(comm, error);
+
+  // Local index of every global atom held here (-1 elsewhere), to express the lists locally.
+  std::vector<std::int32_t> local(net.atom_count(), -1);
+  for (std::size_t k = 0; k < d.global_atom.size(); ++k) local[d.global_atom[k]] = static_cast<std::int32_t>(k);
+  // The ghost relation is symmetric (two bonds either way), so my ghost owners are exactly the
+  // ranks holding my atoms as ghosts; what they need follows from their own needed terms.
+  for (int q : ghost_owners) {
+    LocalDomain::Neighbour nb;
+    nb.rank = q;
+    for (auto g : mine.ghosts)
+      if (owner[g] == q) nb.recv.push_back(local[g]);
+    for (auto g : needed_terms(net, angles, owner, q).ghosts)
+      if (owner[g] == d.rank) nb.send.push_back(local[g]);
+    d.neighbours.push_back(std::move(nb));
+  }
+  return d;
+}
+
+HaloExchange::HaloExchange(const LocalDomain& domain, MPI_Comm comm) : domain_(domain), comm_(comm) {
+  send_buffer_.resize(domain.neighbours.size());
+  recv_buffer_.resize(domain.neighbours.size());
+  requests_.resize(2 * domain.neighbours.size());
+}
+
+void HaloExchange::exchange(std::span<double* const> fields) {
+  const std::size_t nf = fields.size();
+  constexpr int kTag = 41;
+  for (std::size_t k = 0; k < domain_.neighbours.size(); ++k) {
+    const auto& nb = domain_.neighbours[k];
+    recv_buffer_[k].resize(nb.recv.size() * nf);
+    MPI_Irecv(recv_buffer_[k].data(), static_cast<int>(recv_buffer_[k].size()), MPI_DOUBLE, nb.rank, kTag, comm_,
+              &requests_[2 * k]);
+  }
+  for (std::size_t k = 0; k < domain_.neighbours.size(); ++k) {
+    const auto& nb = domain_.neighbours[k];
+    auto& buf = send_buffer_[k];
+    buf.resize(nb.send.size() * nf);
+    for (std::size_t f = 0; f < nf; ++f) {
+      const double* src = fields[f];
+      double* dst = buf.data() + f * nb.send.size();
+      for (std::size_t s = 0; s < nb.send.size(); ++s) dst[s] = src[nb.send[s]];
+    }
+    MPI_Isend(buf.data(), static_cast<int>(buf.size()), MPI_DOUBLE, nb.rank, kTag, comm_, &requests_[2 * k + 1]);
+  }
+  MPI_Waitall(static_cast<int>(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
+  for (std::size_t k = 0; k < domain_.neighbours.size(); ++k) {
+    const auto& nb = domain_.neighbours[k];
+    for (std::size_t f = 0; f < nf; ++f) {
+      const double* src = recv_buffer_[k].data() + f * nb.recv.size();
+      double* dst = fields[f];
+      for (std::size_t s = 0; s < nb.recv.size(); ++s) dst[nb.recv[s]] = src[s];
+    }
+  }
+}
+
+}  // namespace crnfrac

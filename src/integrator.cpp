@@ -1,0 +1,282 @@
+#include "crnfrac/integrator.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <stdexcept>
+
+#include "crnfrac/error.hpp"
+#include "crnfrac/parallel.hpp"
+
+namespace crnfrac {
+
+namespace {
+
+double wrap(double x, double length) { return x - length * std::floor(x / length); }
+
+// Allgatherv of per-rank arrays of `count_per_item` values each.
+template <typename T>
+std::vector<T> all_gather(const std::vector<T>& mine, MPI_Datatype type, MPI_Comm comm) {
+  const int p = mpi_size(comm);
+  int n = static_cast<int>(mine.size());
+  std::vector<int> counts(p), offsets(p, 0);
+  MPI_Allgather(&n, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+  for (int r = 1; r < p; ++r) offsets[r] = offsets[r - 1] + counts[r - 1];
+  std::vector<T> all(offsets[p - 1] + counts[p - 1]);
+  MPI_Allgatherv(mine.data(), n, type, all.data(), counts.data(), offsets.data(), type, comm);
+  return all;
+}
+
+}  // namespace
+
+Dynamics::Dynamics(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
+                   const DynamicsParams& params, std::span<const std::uint8_t> frozen, std::span<const Vec2> velocity,
+                   std::span<const std::uint8_t> broken, MPI_Comm comm)
+    : comm_(comm),
+      params_(params),
+      global_atoms_(net.atom_count()),
+      global_bonds_(net.bond_count()),
+      box_x_(net.box.length.x),
+      domain_(build_local_domain(net, angles, partition, comm)),
+      halo_(domain_, comm),
+      kernel_(net, angles, domain_, params.kernel, broken) {
+  const std::size_t n = domain_.global_atom.size();
+  state_.resize(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    const auto g = domain_.global_atom[k];
+    state_.x[k] = net.position[g].x;
+    state_.y[k] = net.position[g].y;
+    state_.vx[k] = velocity.empty() ? 0.0 : velocity[g].x;
+    state_.vy[k] = velocity.empty() ? 0.0 : velocity[g].y;
+  }
+  fx_.assign(domain_.owned, 0.0);
+  fy_.assign(domain_.owned, 0.0);
+  dt_over_m_.resize(domain_.owned);
+  for (std::int32_t k = 0; k < domain_.owned; ++k) {
+    const bool held = !frozen.empty() && frozen[domain_.global_atom[k]];
+    dt_over_m_[k] = held ? 0.0 : params.dt / params.kernel.model.mass;
+    if (held) state_.vx[k] = state_.vy[k] = 0.0;
+  }
+  bond_mid_x_.resize(domain_.global_bond.size());
+  for (std::size_t b = 0; b < bond_mid_x_.size(); ++b) {
+    const Bond& bond = net.bonds[domain_.global_bond[b]];
+    const Vec2 d = net.box.minimum_image(net.position[bond[1]] - net.position[bond[0]]);
+    bond_mid_x_[b] = wrap(net.position[bond[0]].x + 0.5 * d.x, box_x_);
+  }
+  std::array<double*, 4> fields{state_.x.data(), state_.y.data(), state_.vx.data(), state_.vy.data()};
+  halo_.exchange(fields);  // ghosts of frozen atoms get their zeroed velocities
+}
+
+void Dynamics::refresh_forces() {
+  const double t0 = MPI_Wtime();
+  kernel_.compute(state_, fx_, fy_);
+  force_seconds_ += MPI_Wtime() - t0;
+  forces_fresh_ = true;
+}
+
+void Dynamics::step() {
+  if (!forces_fresh_) refresh_forces();
+  const double t0 = MPI_Wtime();
+  const double dt = params_.dt;
+  const std::size_t owned = static_cast<std::size_t>(domain_.owned);
+  double* __restrict x = state_.x.data();
+  double* __restrict y = state_.y.data();
+  double* __restrict vx = state_.vx.data();
+  double* __restrict vy = state_.vy.data();
+  const double* __restrict fx = fx_.data();
+  const double* __restrict fy = fy_.data();
+  const double* __restrict dtm = dt_over_m_.data();
+  for (std::size_t i = 0; i < owned; ++i) {
+    vx[i] += dtm[i] * fx[i];
+    vy[i] += dtm[i] * fy[i];
+    x[i] += dt * vx[i];
+    y[i] += dt * vy[i];
+  }
+  force_seconds_ += MPI_Wtime() - t0;  // the update is part of the compute phase
+  const double t1 = MPI_Wtime();
+  std::array<double*, 4> fields{x, y, vx, vy};
+  halo_.exchange(fields);
+  halo_seconds_ += MPI_Wtime() - t1;
+  forces_fresh_ = false;
+  ++step_;
+}
+
+Observables Dynamics::observe() {
+  if (!forces_fresh_) refresh_forces();  // also books breaks of the current positions
+  Observables o;
+  o.step = step_;
+  o.time = time();
+  const double m = params_.kernel.model.mass;
+  double local[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  for (std::int32_t i = 0; i < domain_.owned; ++i) {
+    // velocity at the full step (v_{n-1/2} + dt/2 a_n): energy error O(dt^2) at eta = 0
+    const double ux = state_.vx[i] + 0.5 * dt_over_m_[i] * fx_[i];
+    const double uy = state_.vy[i] + 0.5 * dt_over_m_[i] * fy_[i];
+    local[0] += 0.5 * m * (ux * ux + uy * uy);
+    local[5] += m * ux;
+    local[6] += m * uy;
+  }
+  const LocalEnergy e = kernel_.energy(state_);
+  local[1] = e.bond + e.angle;
+  // the dashpot work up to t_n: the power at t_n counts half (it acts over [t_n, t_n+1])
+  local[2] = (kernel_.dissipated() - 0.5 * kernel_.last_power()) * params_.dt;
+  local[3] = kernel_.removed_at_breaks();
+  local[4] = static_cast<double>(kernel_.broken_counted());
+  double global[8];
+  MPI_Allreduce(local, global, 7, MPI_DOUBLE, MPI_SUM, comm_);
+  o.kinetic = global[0];
+  o.potential = global[1];
+  o.dissipated = global[2];
+  o.removed_at_breaks = global[3];
+  o.broken_bonds = std::llround(global[4]);
+  o.momentum_x = global[5];
+  o.momentum_y = global[6];
+  double tip = 0.0;
+  for (std::size_t b = 0; b < bond_mid_x_.size(); ++b)
+    if (kernel_.counted_bond(b) && kernel_.broken(b)) tip = std::max(tip, bond_mid_x_[b]);
+  MPI_Allreduce(&tip, &o.tip_x, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  return o;
+}
+
+void Dynamics::owned_positions(std::vector<std::int32_t>& index, std::vector<double>& xy) const {
+  index.assign(domain_.global_atom.begin(), domain_.global_atom.begin() + domain_.owned);
+  xy.resize(2 * static_cast<std::size_t>(domain_.owned));
+  for (std::int32_t i = 0; i < domain_.owned; ++i) {
+    xy[2 * i] = state_.x[i];
+    xy[2 * i + 1] = state_.y[i];
+  }
+}
+
+void Dynamics::counted_broken(std::vector<std::int32_t>& index, std::vector<std::int8_t>& flag) const {
+  index.clear();
+  flag.clear();
+  for (std::size_t b = 0; b < domain_.global_bond.size(); ++b)
+    if (kernel_.counted_bond(b)) {
+      index.push_back(domain_.global_bond[b]);
+      flag.push_back(kernel_.broken(b) ? 1 : 0);
+    }
+}
+
+GlobalState Dynamics::gather_state() const {
+  GlobalState g;
+  std::vector<std::int32_t> idx;
+  std::vector<double> xy, v(2 * static_cast<std::size_t>(domain_.owned));
+  owned_positions(idx, xy);
+  for (std::int32_t i = 0; i < domain_.owned; ++i) {
+    v[2 * i] = state_.vx[i];
+    v[2 * i + 1] = state_.vy[i];
+  }
+  const auto all_idx = all_gather(idx, MPI_INT32_T, comm_);
+  const auto all_xy = all_gather(xy, MPI_DOUBLE, comm_);
+  const auto all_v = all_gather(v, MPI_DOUBLE, comm_);
+  g.position.resize(global_atoms_);
+  g.velocity.resize(global_atoms_);
+  for (std::size_t k = 0; k < all_idx.size(); ++k) {
+    g.position[all_idx[k]] = {all_xy[2 * k], all_xy[2 * k + 1]};
+    g.velocity[all_idx[k]] = {all_v[2 * k], all_v[2 * k + 1]};
+  }
+  std::vector<std::int32_t> bidx;
+  std::vector<std::int8_t> flag;
+  counted_broken(bidx, flag);
+  const auto all_bidx = all_gather(bidx, MPI_INT32_T, comm_);
+  const auto all_flag = all_gather(flag, MPI_INT8_T, comm_);
+  g.broken.assign(global_bonds_, 0);
+  for (std::size_t k = 0; k < all_bidx.size(); ++k) g.broken[all_bidx[k]] = static_cast<std::uint8_t>(all_flag[k]);
+  g.step = step_;
+  double acc[2] = {kernel_.dissipated(), kernel_.removed_at_breaks()}, sum[2];
+  MPI_Allreduce(acc, sum, 2, MPI_DOUBLE, MPI_SUM, comm_);
+  g.dissipated_per_dt = sum[0];
+  g.removed = sum[1];
+  return g;
+}
+
+void Dynamics::verify_break_consistency() const {
+  std::vector<std::int8_t> lo(global_bonds_, 1), hi(global_bonds_, 0);
+  for (std::size_t b = 0; b < domain_.global_bond.size(); ++b)
+    lo[domain_.global_bond[b]] = hi[domain_.global_bond[b]] = kernel_.broken(b) ? 1 : 0;
+  MPI_Allreduce(MPI_IN_PLACE, lo.data(), static_cast<int>(lo.size()), MPI_INT8_T, MPI_MIN, comm_);
+  MPI_Allreduce(MPI_IN_PLACE, hi.data(), static_cast<int>(hi.size()), MPI_INT8_T, MPI_MAX, comm_);
+  int bad = 0;
+  for (std::size_t b = 0; b < global_bonds_; ++b) bad += lo[b] != hi[b];
+  MPI_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_INT, MPI_SUM, comm_);
+  if (bad) throw std::logic_error(fmt::format("{} bonds have different broken flags on different ranks", bad));
+}
+
+void Dynamics::restore(const GlobalState& g) {
+  for (std::size_t k = 0; k < domain_.global_atom.size(); ++k) {
+    const auto i = domain_.global_atom[k];
+    state_.x[k] = g.position[i].x;
+    state_.y[k] = g.position[i].y;
+    state_.vx[k] = g.velocity[i].x;
+    state_.vy[k] = g.velocity[i].y;
+  }
+  std::vector<std::uint8_t> broken(domain_.global_bond.size());
+  for (std::size_t b = 0; b < broken.size(); ++b) broken[b] = g.broken[domain_.global_bond[b]];
+  kernel_.set_broken(broken);
+  const bool root = domain_.rank == 0;  // the summed accumulators continue on rank 0
+  kernel_.set_accumulators(root ? g.dissipated_per_dt : 0.0, root ? g.removed : 0.0);
+  step_ = g.step;
+  forces_fresh_ = false;
+}
+
+std::size_t Dynamics::memory_bytes() const {
+  auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+  return kernel_.memory_bytes() + bytes(state_.x) * 4 + bytes(fx_) + bytes(fy_) + bytes(dt_over_m_) +
+         bytes(bond_mid_x_) + bytes(domain_.global_atom) + bytes(domain_.global_bond) + bytes(domain_.global_angle);
+}
+
+double stable_dt(const Model& model, double eta) {
+  const double omega2 = 3.0 * model.k_r / model.mass + 13.5 * model.k_theta / (model.mass * model.a * model.a);
+  return -eta + std::sqrt(eta * eta + 4.0 / omega2);
+}
+
+std::pair<double, double> grip_levels(const Network& net, const std::string& source) {
+  double sum[2] = {0, 0};
+  std::int64_t count[2] = {0, 0};
+  for (std::size_t i = 0; i < net.atom_count(); ++i) {
+    if (net.grip.empty() || net.grip[i] == Grip::none) continue;
+    const int k = net.grip[i] == Grip::bottom ? 0 : 1;
+    sum[k] += net.position[i].y;
+    ++count[k];
+  }
+  if (count[0] == 0 || count[1] == 0)
+    throw InputError(fmt::format("{}: the sample has no {} grip row: fracture needs a strip with top and bottom grips "
+                                 "(crnfrac lattice without --periodic-y)", source, count[0] == 0 ? "bottom" : "top"));
+  return {sum[0] / count[0], sum[1] / count[1]};
+}
+
+void apply_affine_strain(Network& net, double delta) {
+  const auto [bottom, top] = grip_levels(net, "sample");
+  const double mid = 0.5 * (bottom + top), width = top - bottom;
+  for (auto& p : net.position) p.y += delta * (p.y - mid) / width;
+}
+
+std::vector<std::uint8_t> seed_crack(const Network& net, double crack_length) {
+  const auto [bottom, top] = grip_levels(net, "sample");
+  const double mid = 0.5 * (bottom + top);
+  std::vector<std::uint8_t> broken(net.bond_count(), 0);
+  for (std::size_t b = 0; b < net.bond_count(); ++b) {
+    const Vec2 p0 = net.position[net.bonds[b][0]];
+    const Vec2 d = net.bond_vector(b);
+    const double y_lo = std::min(p0.y, p0.y + d.y), y_hi = std::max(p0.y, p0.y + d.y);
+    if (y_lo < mid && y_hi > mid && wrap(p0.x + 0.5 * d.x, net.box.length.x) < crack_length) broken[b] = 1;
+  }
+  return broken;
+}
+
+std::vector<std::uint8_t> grip_mask(const Network& net) {
+  std::vector<std::uint8_t> mask(net.atom_count(), 0);
+  for (std::size_t i = 0; i < net.grip.size(); ++i) mask[i] = net.grip[i] != Grip::none;
+  return mask;
+}
+
+double max_stretch(const Network& net, const Model& model, std::span<const std::uint8_t> broken) {
+  double worst = 0.0;
+  for (std::size_t b = 0; b < net.bond_count(); ++b)
+    if (broken.empty() || !broken[b]) worst = std::max(worst, norm(net.bond_vector(b)) / model.eps());
+  return worst;
+}
+
+}  // namespace crnfrac

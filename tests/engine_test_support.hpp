@@ -1,0 +1,42 @@
+#pragma once
+// Small networks and helpers shared by the fracture-engine tests (test_md_*, test_parallel_*).
+#include <cstdint>
+#include <vector>
+
+#include "crnfrac/integrator.hpp"
+#include "crnfrac/lattice.hpp"
+
+namespace crnfrac::testing {
+
+// Deterministic pseudo-random number in [-1, 1) from an integer key (splitmix64).
+inline double hashed_uniform(std::uint64_t key) {
+  std::uint64_t z = key + 0x9e3779b97f4a7c15ULL;
+  z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+  z ^= z >> 31;
+  return static_cast<double>(z >> 11) * 0x1.0p-52 - 1.0;
+}
+
+inline Network honeycomb(int width, int length, bool torus) {
+  HoneycombSpec spec;
+  spec.width = width;
+  spec.length = length;
+  spec.periodic_y = torus;
+  return make_honeycomb(spec);
+}
+
+inline void jiggle(Network& net, double amplitude, std::uint64_t seed) {
+  for (std::size_t i = 0; i < net.atom_count(); ++i) {
+    if (!net.grip.empty() && net.grip[i] != Grip::none) continue;
+    net.position[i].x += amplitude * hashed_uniform(seed + 2 * i);
+    net.position[i].y += amplitude * hashed_uniform(seed + 2 * i + 1);
+  }
+}
+
+inline std::vector<Vec2> random_velocities(std::size_t n, double amplitude, std::uint64_t seed) {
+  std::vector<Vec2> v(n);
+  for (std::size_t i = 0; i < n; ++i) v[i] = {amplitude * hashed_uniform(seed + 2 * i), amplitude * hashed_uniform(seed + 2 * i + 1)};
+  return v;
+}
+
+}  // namespace crnfrac::testing
