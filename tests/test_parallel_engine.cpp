@@ -1,0 +1,105 @@
+// Rank-count independence of the fracture engine: a strained, seeded strip in which bonds break
+// gives bitwise the same positions, velocities and broken bonds distributed over all ranks of
+// MPI_COMM_WORLD as in a serial run on MPI_COMM_SELF; and the decomposition gives balanced strips.
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "crnfrac/error.hpp"
+#include "crnfrac/integrator.hpp"
+#include "crnfrac/parallel.hpp"
+#include "engine_test_support.hpp"
+
+namespace crnfrac {
+namespace {
+
+Network strained_strip() {
+  Network net = testing::honeycomb(16, 24, false);
+  apply_affine_strain(net, 0.22 * 46.0);
+  testing::jiggle(net, 0.02, 21);
+  return net;
+}
+
+GlobalState run_strip(MPI_Comm comm, std::int64_t steps) {
+  const Network net = strained_strip();
+  const auto angles = derive_angles(net);
+  const auto partition = partition_strips(net, mpi_size(comm), comm);
+  DynamicsParams p;
+  p.kernel.eta = 1.5;
+  p.kernel.damp_angles = true;
+  p.dt = 0.03;
+  const auto frozen = grip_mask(net);
+  const auto seed = seed_crack(net, 50.0);
+  Dynamics dyn(net, angles, partition, p, frozen, {}, seed, comm);
+  for (std::int64_t s = 0; s < steps; ++s) dyn.step();
+  dyn.verify_break_consistency();
+  return dyn.gather_state();
+}
+
+bool bitwise_equal(const std::vector<Vec2>& a, const std::vector<Vec2>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec2)) == 0;
+}
+
+TEST(ParallelEngine, BitwiseIndependentOfRankCount) {
+  const std::int64_t steps = 800;
+  const GlobalState distributed = run_strip(MPI_COMM_WORLD, steps);
+  int ok = 1;
+  if (is_root()) {
+    const GlobalState serial = run_strip(MPI_COMM_SELF, steps);
+    std::int64_t broken = 0, seeded = 0;
+    for (auto b : serial.broken) broken += b;
+    for (auto b : seed_crack(strained_strip(), 50.0)) seeded += b;
+    std::printf("%d ranks: %lld bonds broken (%lld seeded) after %lld steps\n", mpi_size(),
+                static_cast<long long>(broken), static_cast<long long>(seeded), static_cast<long long>(steps));
+    EXPECT_GT(broken, seeded + 5);
+    EXPECT_TRUE(bitwise_equal(serial.position, distributed.position));
+    EXPECT_TRUE(bitwise_equal(serial.velocity, distributed.velocity));
+    EXPECT_EQ(serial.broken, distributed.broken);
+    ok = !::testing::Test::HasFailure();
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  EXPECT_TRUE(ok);
+}
+
+TEST(ParallelEngine, StripsAreBalancedOrderedAndTwoNeighboured) {
+  const Network net = testing::honeycomb(20, 48, false);
+  const int p = mpi_size();
+  const auto part = partition_strips(net, p, MPI_COMM_WORLD);
+  EXPECT_LE(part.imbalance, 0.02);
+  // Every strip spans the full height: it has atoms on both grip rows.
+  std::vector<int> bottom(p, 0), top(p, 0);
+  for (std::size_t i = 0; i < net.atom_count(); ++i) {
+    if (net.grip[i] == Grip::bottom) ++bottom[part.owner[i]];
+    if (net.grip[i] == Grip::top) ++top[part.owner[i]];
+  }
+  for (int r = 0; r < p; ++r) {
+    EXPECT_GT(bottom[r], 0) << "strip " << r;
+    EXPECT_GT(top[r], 0) << "strip " << r;
+  }
+  // Bonds join only equal or cyclically adjacent strips.
+  for (const Bond& b : net.bonds) {
+    const int d = (part.owner[b[1]] - part.owner[b[0]] + p) % p;
+    EXPECT_TRUE(d == 0 || d == 1 || d == p - 1);
+  }
+  const LocalDomain dom = build_local_domain(net, derive_angles(net), part, MPI_COMM_WORLD);
+  EXPECT_EQ(dom.neighbours.size(), static_cast<std::size_t>(p == 1 ? 0 : p == 2 ? 1 : 2));
+  if (p > 1) {
+    EXPECT_GT(part.edge_cut, 0);
+  }
+}
+
+TEST(ParallelEngine, TooManyRanksForTheStripsIsAnInputErrorEverywhere) {
+  // With 3 ranks every strip neighbours both others, so thin strips only fail from 4 on.
+  if (mpi_size() < 4) GTEST_SKIP() << "needs 4 or more ranks";
+  const Network net = testing::honeycomb(200, 3, false);  // 6 atom columns for 4 strips
+  const auto angles = derive_angles(net);
+  EXPECT_THROW(
+      {
+        const auto part = partition_strips(net, mpi_size(), MPI_COMM_WORLD);
+        build_local_domain(net, angles, part, MPI_COMM_WORLD);
+      },
+      InputError);
+}
+
+}  // namespace
+}  // namespace crnfrac
