@@ -128,7 +128,7 @@ void parse_header_line(const std::vector<std::string_view>& tokens, const Where&
   if (tokens.size() == 6 && tail(3) == "xy xz yz") {
     for (int k = 0; k < 3; ++k)
       if (parse_number<double>(tokens[k], where) != 0.0)
-        where.fail("triclinic box (non-zero xy xz yz tilt) is not supported; crnfrac boxes are orthogonal");
+        where.fail("triclinic box (non-zero xy xz yz tilt) is not supported: crnfrac samples are orthogonal");
     return;
   }
   if (tokens.size() < 2) where.fail(fmt::format("unrecognised header line '{}'", tail(0)));
@@ -314,7 +314,9 @@ void write_lammps_data(const std::string& path, const Network& net, double mass)
     const auto [lo, hi] = bounds(net, axis);
     fmt::print(out, "{:.17g} {:.17g} {}lo {}hi\n", lo, hi, name, name);
   }
-  fmt::print(out, "-0.5 0.5 zlo zhi\n\n");
+  fmt::print(out, "-0.5 0.5 zlo zhi\n");
+  if (net.box.tilt != 0.0) fmt::print(out, "{:.17g} 0 0 xy xz yz\n", net.box.tilt);  // a sheared statics cell
+  fmt::print(out, "\n");
   fmt::print(out, "Masses\n\n1 {0:.17g}\n2 {0:.17g}\n3 {0:.17g}\n\nAtoms # angle\n\n", mass);
   for (std::size_t i = 0; i < net.atom_count(); ++i) {
     const int type = net.grip.empty() ? 1 : net.grip[i] == Grip::bottom ? 2 : net.grip[i] == Grip::top ? 3 : 1;

@@ -10,6 +10,7 @@
 #include "cli/commands.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/resistance.hpp"
 #include "crnfrac/version.hpp"
 
 int main(int argc, char** argv) {
@@ -18,7 +19,7 @@ int main(int argc, char** argv) {
 
   CLI::App app{"crnfrac: molecular dynamics of mode-I fracture in 2D continuous random networks"};
   app.set_version_flag("--version", crnfrac::kVersion);
-  app.require_subcommand(1);
+  app.require_subcommand(0, 1);  // not (1): CLI11 would then hide the name of an unknown subcommand
   crnfrac::cli::add_lattice(app);
   crnfrac::cli::add_energy(app);
   crnfrac::cli::add_elastic(app);
@@ -29,10 +30,12 @@ int main(int argc, char** argv) {
   crnfrac::cli::add_rings(app);
   crnfrac::cli::add_fracture(app);
   crnfrac::cli::add_bench(app);
+  crnfrac::cli::add_resistance(app);
 
   int status = 0;
   try {
     app.parse(argc, argv);
+    if (app.get_subcommands().empty()) throw CLI::RequiredError("A subcommand (see --help)");
   } catch (const CLI::Success& e) {  // --help, --version
     if (root) app.exit(e);
   } catch (const CLI::ParseError& e) {
@@ -45,6 +48,7 @@ int main(int argc, char** argv) {
     fmt::print(stderr, "crnfrac: internal error on rank {}: {}\n", crnfrac::mpi_rank(), e.what());
     MPI_Abort(MPI_COMM_WORLD, 1);
   }
+  crnfrac::petsc_finalize();  // no-op unless a subcommand started PETSc
   MPI_Finalize();
   return status;
 }

@@ -28,7 +28,8 @@ Network read_lammps_data(const std::string& path, const LammpsReadOptions& optio
 // Writes atom style `angle`: Masses, Atoms (id mol type x y z, type 1 free, 2 bottom grip,
 // 3 top grip), Bonds (type 1) and Angles (type 1, end1 vertex end2, from derive_angles), the box
 // [0, L_x] x [0, L_y] x [-0.5, 0.5], a free axis widened to enclose atoms outside it. IDs are
-// index + 1. The title names the boundary of each axis. Atomic: temporary file, then rename.
+// index + 1; a tilted (sheared) box gets an xy tilt line. The title names the boundary of each
+// axis. Atomic: temporary file, then rename.
 void write_lammps_data(const std::string& path, const Network& net, double mass = 1.0);
 
 }  // namespace crnfrac
