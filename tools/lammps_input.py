@@ -9,7 +9,7 @@ LAMMPS's harmonic bond never breaks: compare only while every bond is shorter th
 
 Run as a script for the pieces tools/lammps-compare needs:
   lammps_input.py perturb IN.data OUT.data --sigma S --seed N --max-length L
-  lammps_input.py energy-script DATA --k-r X --k-theta X --a X --dump FILE > in.lmp
+  lammps_input.py energy-script DATA --k-r X --k-theta X --a X --dump FILE [--write-data F] > in.lmp
   lammps_input.py compare LAMMPS.log LAMMPS.dump CRNFRAC.json CRNFRAC.forces --tolerance T
 """
 import argparse
@@ -62,14 +62,18 @@ def model_commands(data_path, k_r=1.0, k_theta=1.0, a=4.0, ghost_cutoff=10.0, pe
     ]
 
 
-def energy_force_commands(dump_path):
-    """Evaluate once (run 0): total energies printed in full precision, forces dumped by id."""
-    return [
+def energy_force_commands(dump_path, write_data=None):
+    """Evaluate once (run 0): total energies printed in full precision, forces dumped by id;
+    optionally LAMMPS's own write_data of the system, to test reading LAMMPS-written files."""
+    lines = [
         f"dump forces all custom 1 {dump_path} id fx fy",
         "dump_modify forces sort id format float %.17g",
         "run 0",
         'print "CRNFRAC_ENERGY $(pe:%.17g) $(ebond:%.17g) $(eangle:%.17g)"',
     ]
+    if write_data:
+        lines.append(f"write_data {write_data}")
+    return lines
 
 
 def md_commands(dt, steps, thermo_every=100, grip_speed=0.0, velocity_seed=None, temperature=0.0):
@@ -214,6 +218,7 @@ def main(argv):
     s.add_argument("--k-theta", type=float, default=1.0)
     s.add_argument("--a", type=float, default=4.0)
     s.add_argument("--dump", required=True)
+    s.add_argument("--write-data", help="also write the system with LAMMPS's write_data")
     c = sub.add_parser("compare")
     c.add_argument("log")
     c.add_argument("dump")
@@ -226,7 +231,7 @@ def main(argv):
         lo, hi = perturb(args.input, args.output, args.sigma, args.seed, args.max_length)
         print(f"perturbed {args.output}: sigma {args.sigma}, seed {args.seed}, bond lengths {lo:.4f} .. {hi:.4f}")
     elif args.command == "energy-script":
-        lines = model_commands(args.data, args.k_r, args.k_theta, args.a) + energy_force_commands(args.dump)
+        lines = model_commands(args.data, args.k_r, args.k_theta, args.a) + energy_force_commands(args.dump, args.write_data)
         print("\n".join(lines))
     else:
         r = compare(args.log, args.dump, args.json, args.forces)
