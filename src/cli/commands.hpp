@@ -14,5 +14,6 @@ void add_generate(CLI::App& app);
 void add_rings(CLI::App& app);
 void add_fracture(CLI::App& app);
 void add_bench(CLI::App& app);
+void add_resistance(CLI::App& app);
 
 }  // namespace crnfrac::cli

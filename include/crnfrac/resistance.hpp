@@ -1,0 +1,94 @@
+#pragma once
+// Electrical resistance of a conducting layer glued to the sample (physics.md section 5): a square
+// resistor grid in reference coordinates, unit conductance per edge, bus bars V = 1 on the top row
+// and V = 0 on the bottom row. Every grid edge that crosses a crack segment (one per broken bond) is
+// removed; the Laplace problem is solved with PETSc (DMDA + KSP) on the ranks of a communicator and
+// R = 1 / (current out of the top bus bar). docs/resistance.md describes model and options.
+#include <mpi.h>
+
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "crnfrac/network.hpp"
+#include "crnfrac/vec2.hpp"
+
+namespace crnfrac {
+
+// PETSc lifetime. petsc_initialize() is collective on MPI_COMM_WORLD, must follow MPI_Init and is a
+// no-op once PETSc runs (every ResistanceSolver calls it). It reads PETSC_OPTIONS and petscrc files
+// and installs no signal handler. petsc_finalize() must precede MPI_Finalize; it is a no-op unless
+// petsc_initialize() started PETSc.
+void petsc_initialize();
+void petsc_finalize();
+
+// Nodes (i, j) at origin + spacing * (i, j), 0 <= i < nx, 0 <= j < ny; row ny - 1 is the top bus bar.
+struct ResistorGrid {
+  Vec2 origin{0.0, 0.0};
+  double spacing = 1.0;
+  int nx = 2, ny = 2;
+
+  Vec2 node(int i, int j) const { return {origin.x + i * spacing, origin.y + j * spacing}; }
+  // nx parallel columns of ny - 1 unit resistors in series.
+  double intact_resistance() const { return static_cast<double>(ny - 1) / nx; }
+};
+
+// The smallest grid of this spacing covering the bounding box of `points`, centred on it, with at
+// least 2 rows and 1 column. Throws InputError for spacing <= 0 or no points.
+ResistorGrid grid_covering(std::span<const Vec2> points, double spacing);
+
+struct Segment {
+  Vec2 a, b;
+};
+
+// How a broken bond cuts the layer. dual: the bond's dual edge, here its perpendicular bisector of
+// length sqrt(3) |bond| through the midpoint (exactly the segment between the two ring centroids in
+// a honeycomb), so consecutive broken bonds form a closed barrier. literal: the bond segment itself
+// (cannot cut current running parallel to the bond).
+enum class CutRule { dual, literal };
+
+// One segment per broken bond in reference coordinates, starting from the bond's first atom; in a box
+// periodic along x, followed by its two images at -Lx and +Lx, so cuts at the periodic seam reach
+// both sides of the grid. Throws InputError for an index out of range.
+std::vector<Segment> crack_segments(const Network& reference, std::span<const std::int32_t> broken, CutRule rule);
+
+// Bonds crossing the line y = y_cut whose midpoint has x < x_end: a straight crack from the left.
+std::vector<std::int32_t> straight_cut_bonds(const Network& reference, double y_cut, double x_end);
+
+struct ResistanceResult {
+  double resistance = 0;         // 1 / current_top; +infinity when no path joins the bus bars
+  double intact_resistance = 0;  // R0 of the same grid without cuts
+  double current_top = 0;        // out of the top bus bar at unit voltage
+  double current_bottom = 0;     // into the bottom bus bar (equals current_top to solver tolerance)
+  bool connected = false;        // some path of intact edges joins the bus bars
+  int iterations = 0;            // KSP iterations (0 when nothing was solved)
+  std::string converged_reason;  // KSPConvergedReason name, or why no solve was needed
+  std::int64_t removed_edges = 0;
+  std::int64_t pinned_nodes = 0;  // not connected to both bus bars, held at their bus bar's V (or 0)
+
+  double relative() const { return resistance / intact_resistance; }
+};
+
+// A resistor grid distributed over the ranks of `comm` (a PETSc DMDA) with its matrix and solver,
+// reused from solve to solve; the previous potential is the next initial guess. PETSc options with
+// `options_prefix` (default -res_) override the defaults: CG, GAMG, rtol 1e-12.
+class ResistanceSolver {
+public:
+  ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, const std::string& options_prefix = "res_");
+  ~ResistanceSolver();
+  ResistanceSolver(const ResistanceSolver&) = delete;
+  ResistanceSolver& operator=(const ResistanceSolver&) = delete;
+
+  const ResistorGrid& grid() const;
+
+  // Collective: every rank passes the same segments. Throws std::runtime_error if the KSP diverges.
+  ResistanceResult solve(std::span<const Segment> cracks);
+
+private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace crnfrac

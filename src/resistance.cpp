@@ -1,0 +1,457 @@
+#include "crnfrac/resistance.hpp"
+
+#include <fmt/format.h>
+#include <petscdmda.h>
+#include <petscksp.h>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <stdexcept>
+
+#include "crnfrac/error.hpp"
+#include "crnfrac/parallel.hpp"
+
+namespace crnfrac {
+
+namespace {
+
+void check(PetscErrorCode code, const char* call) {
+  if (code != 0) throw std::runtime_error(fmt::format("PETSc error {} in {}", static_cast<int>(code), call));
+}
+#define CRNFRAC_PETSC(call) check((call), #call)
+
+// Options are the user's: a rejected one is an input error (PETSc has printed which one and why).
+void check_options(PetscErrorCode code, const std::string& prefix) {
+  if (code != 0)
+    throw InputError(fmt::format("PETSc options -{}*: rejected (PETSc error {}, reported above)", prefix,
+                                 static_cast<int>(code)));
+}
+
+bool g_petsc_started_here = false;
+
+// Union-find with the smaller index as root, so the partition (not the tree) is all that matters.
+class DisjointSets {
+public:
+  explicit DisjointSets(std::size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), std::size_t{0}); }
+  std::size_t find(std::size_t v) {
+    while (parent_[v] != v) v = parent_[v] = parent_[parent_[v]];
+    return v;
+  }
+  void unite(std::size_t a, std::size_t b) {
+    a = find(a), b = find(b);
+    if (a != b) parent_[std::max(a, b)] = std::min(a, b);
+  }
+
+private:
+  std::vector<std::size_t> parent_;
+};
+
+// Touching cases (a segment through a grid node, along a grid line) are decided as if every grid node
+// sat at node + (e, e^2) for an infinitesimal e > 0: one consistent shift of the whole grid, so
+// barriers made of several segments stay closed and no orientation is ever zero.
+int side_of_node(Vec2 p, Vec2 q, Vec2 node) {
+  const Vec2 d = q - p;
+  const double v = cross(d, node - p);
+  if (v != 0.0) return v > 0.0 ? 1 : -1;
+  if (d.y != 0.0) return d.y > 0.0 ? -1 : 1;  // cross(d, (e, e^2)) = -d.y e + d.x e^2
+  return d.x > 0.0 ? 1 : -1;
+}
+
+// Side of point p relative to the grid edge from node `from` along +x (horizontal) or +y.
+int side_of_point(Vec2 from, bool horizontal, Vec2 p) {
+  if (horizontal) return p.y != from.y ? (p.y > from.y ? 1 : -1) : -1;
+  return p.x != from.x ? (p.x < from.x ? 1 : -1) : 1;
+}
+
+bool crosses(const Segment& s, Vec2 from, Vec2 to, bool horizontal) {
+  return side_of_node(s.a, s.b, from) != side_of_node(s.a, s.b, to) &&
+         side_of_point(from, horizontal, s.a) != side_of_point(from, horizontal, s.b);
+}
+
+constexpr double kFree = -1.0;  // marks an unknown potential in the `fixed` vector
+
+}  // namespace
+
+void petsc_initialize() {
+  PetscBool running = PETSC_FALSE;
+  CRNFRAC_PETSC(PetscInitialized(&running));
+  if (running) return;
+  // PETSc's signal handler would take over SIGSEGV/SIGFPE for the whole program (tests, MPI).
+  CRNFRAC_PETSC(PetscOptionsSetValue(nullptr, "-no_signal_handler", nullptr));
+  PETSC_COMM_WORLD = MPI_COMM_WORLD;
+  CRNFRAC_PETSC(PetscInitializeNoArguments());
+  g_petsc_started_here = true;
+}
+
+void petsc_finalize() {
+  if (!g_petsc_started_here) return;
+  g_petsc_started_here = false;
+  CRNFRAC_PETSC(PetscFinalize());
+}
+
+ResistorGrid grid_covering(std::span<const Vec2> points, double spacing) {
+  if (!(spacing > 0.0) || !std::isfinite(spacing))
+    throw InputError(fmt::format("resistor grid: spacing {} must be > 0", spacing));
+  if (points.empty()) throw InputError("resistor grid: the sample has no atoms");
+  Vec2 lo = points.front(), hi = points.front();
+  for (Vec2 p : points) {
+    lo = {std::min(lo.x, p.x), std::min(lo.y, p.y)};
+    hi = {std::max(hi.x, p.x), std::max(hi.y, p.y)};
+  }
+  // Spans within 1e-9 h of a whole number of cells are not padded by a round-off cell.
+  auto nodes = [spacing](double span) { return static_cast<double>(std::ceil(span / spacing - 1e-9)) + 1.0; };
+  const double nx = std::max(1.0, nodes(hi.x - lo.x)), ny = std::max(2.0, nodes(hi.y - lo.y));
+  if (nx * ny > static_cast<double>(std::numeric_limits<PetscInt>::max()))
+    throw InputError(fmt::format("resistor grid: {} x {} nodes is too many; use a larger spacing", nx, ny));
+  ResistorGrid grid;
+  grid.spacing = spacing;
+  grid.nx = static_cast<int>(nx);
+  grid.ny = static_cast<int>(ny);
+  grid.origin = {0.5 * (lo.x + hi.x) - 0.5 * (nx - 1) * spacing, 0.5 * (lo.y + hi.y) - 0.5 * (ny - 1) * spacing};
+  return grid;
+}
+
+std::vector<Segment> crack_segments(const Network& reference, std::span<const std::int32_t> broken, CutRule rule) {
+  const double half_dual = 0.5 * std::sqrt(3.0);
+  const bool periodic_x = reference.box.periodic[0];
+  std::vector<Segment> segments;
+  segments.reserve(broken.size() * (periodic_x ? 3 : 1));
+  for (std::int32_t b : broken) {
+    if (b < 0 || static_cast<std::size_t>(b) >= reference.bond_count())
+      throw InputError(fmt::format("broken bonds: index {} out of range [0, {})", b, reference.bond_count()));
+    const Vec2 start = reference.position[reference.bonds[b][0]], d = reference.bond_vector(b);
+    Segment s{start, start + d};
+    if (rule == CutRule::dual) {
+      const Vec2 mid = start + 0.5 * d, n{-half_dual * d.y, half_dual * d.x};
+      s = {mid - n, mid + n};
+    }
+    segments.push_back(s);
+    if (!periodic_x) continue;
+    for (double shift : {-reference.box.length.x, reference.box.length.x})
+      segments.push_back({s.a + Vec2{shift, 0.0}, s.b + Vec2{shift, 0.0}});
+  }
+  return segments;
+}
+
+std::vector<std::int32_t> straight_cut_bonds(const Network& reference, double y_cut, double x_end) {
+  std::vector<std::int32_t> cut;
+  for (std::size_t b = 0; b < reference.bond_count(); ++b) {
+    const Vec2 p = reference.position[reference.bonds[b][0]], d = reference.bond_vector(b);
+    if ((p.y - y_cut) * (p.y + d.y - y_cut) < 0.0 && p.x + 0.5 * d.x < x_end)
+      cut.push_back(static_cast<std::int32_t>(b));
+  }
+  return cut;
+}
+
+struct ResistanceSolver::Impl {
+  MPI_Comm comm;
+  ResistorGrid grid;
+  std::string prefix;
+  DM da = nullptr;
+  Mat A = nullptr;
+  KSP ksp = nullptr;
+  Vec x = nullptr, b = nullptr, fixed = nullptr, labels = nullptr, local = nullptr;
+  // Owned block [xs, xs + xm) x [ys, ys + ym) and ghosted block [gxs, gxs + gxm) x [gys, gys + gym).
+  PetscInt xs = 0, ys = 0, xm = 0, ym = 0, gxs = 0, gys = 0, gxm = 0, gym = 0;
+  // Conductance (1 intact, 0 cut or off the grid) of the edges to (i+1, j) and (i, j+1), ghosted block.
+  std::vector<std::uint8_t> right, up;
+
+  std::size_t ghosted(PetscInt i, PetscInt j) const { return static_cast<std::size_t>((j - gys) * gxm + (i - gxs)); }
+  std::size_t owned(PetscInt i, PetscInt j) const { return static_cast<std::size_t>((j - ys) * xm + (i - xs)); }
+  bool owns_top() const { return ys + ym == grid.ny; }
+  bool owns_bottom() const { return ys == 0; }
+
+  std::int64_t cut_edges(std::span<const Segment> cracks);
+  std::vector<double> pin_values(bool& connected);
+  void assemble();
+  void currents(ResistanceResult& r);
+  // Copies the ghosted values of global vector `v` into `local` and returns read access to them.
+  const PetscScalar* const* ghosted_view(Vec v) {
+    CRNFRAC_PETSC(DMGlobalToLocal(da, v, INSERT_VALUES, local));
+    PetscScalar** view = nullptr;
+    CRNFRAC_PETSC(DMDAVecGetArrayRead(da, local, &view));
+    return view;
+  }
+  void release(const PetscScalar* const* view) {
+    auto* v = const_cast<PetscScalar**>(view);
+    CRNFRAC_PETSC(DMDAVecRestoreArrayRead(da, local, &v));
+  }
+};
+
+// Marks every edge of the ghosted block crossed by a segment; counts the owned ones (each edge is
+// owned with the node it starts from). Only the grid cells under each segment are visited.
+std::int64_t ResistanceSolver::Impl::cut_edges(std::span<const Segment> cracks) {
+  const ResistorGrid& g = grid;
+  right.assign(static_cast<std::size_t>(gxm * gym), 1);
+  up.assign(right.size(), 1);
+  for (PetscInt j = gys; j < gys + gym; ++j)
+    for (PetscInt i = gxs; i < gxs + gxm; ++i) {
+      if (i + 1 >= g.nx) right[ghosted(i, j)] = 0;
+      if (j + 1 >= g.ny) up[ghosted(i, j)] = 0;
+    }
+  auto index_range = [&](double lo, double hi, double origin, PetscInt first, PetscInt count) {
+    const double f = std::floor((lo - origin) / g.spacing) - 1.0, l = std::ceil((hi - origin) / g.spacing) + 1.0;
+    return std::pair<PetscInt, PetscInt>{static_cast<PetscInt>(std::clamp<double>(f, first, first + count)),
+                                         static_cast<PetscInt>(std::clamp<double>(l + 1.0, first, first + count))};
+  };
+  for (const Segment& s : cracks) {
+    if (s.a == s.b) continue;
+    const auto [i0, i1] = index_range(std::min(s.a.x, s.b.x), std::max(s.a.x, s.b.x), g.origin.x, gxs, gxm);
+    const auto [j0, j1] = index_range(std::min(s.a.y, s.b.y), std::max(s.a.y, s.b.y), g.origin.y, gys, gym);
+    for (PetscInt j = j0; j < j1; ++j)
+      for (PetscInt i = i0; i < i1; ++i) {
+        const Vec2 node = g.node(i, j);
+        std::uint8_t& r = right[ghosted(i, j)];
+        if (r && crosses(s, node, g.node(i + 1, j), true)) r = 0;
+        std::uint8_t& u = up[ghosted(i, j)];
+        if (u && crosses(s, node, g.node(i, j + 1), false)) u = 0;
+      }
+  }
+  std::int64_t removed = 0;
+  for (PetscInt j = ys; j < ys + ym; ++j)
+    for (PetscInt i = xs; i < xs + xm; ++i) {
+      removed += (i + 1 < g.nx && !right[ghosted(i, j)]) + (j + 1 < g.ny && !up[ghosted(i, j)]);
+    }
+  std::int64_t total = 0;
+  MPI_Allreduce(&removed, &total, 1, MPI_INT64_T, MPI_SUM, comm);
+  return total;
+}
+
+// Potential to hold each owned node at (kFree for unknowns): bus bars at 1 and 0, a floating cluster
+// (touching neither bar) at 0, so the reduced matrix stays SPD; when no path joins the bars, a
+// cluster on one bar at that bar's potential, so no current flows at all. Clusters are found by union-find within each rank's block, then
+// merged across blocks from the intact edges that leave each block (gathered on every rank).
+std::vector<double> ResistanceSolver::Impl::pin_values(bool& connected) {
+  DisjointSets local_sets(static_cast<std::size_t>(xm * ym));
+  for (PetscInt j = ys; j < ys + ym; ++j)
+    for (PetscInt i = xs; i < xs + xm; ++i) {
+      if (i + 1 < xs + xm && right[ghosted(i, j)]) local_sets.unite(owned(i, j), owned(i + 1, j));
+      if (j + 1 < ys + ym && up[ghosted(i, j)]) local_sets.unite(owned(i, j), owned(i, j + 1));
+    }
+  for (PetscInt i = xs + 1; i < xs + xm; ++i) {  // each bus bar is one conductor
+    if (owns_top()) local_sets.unite(owned(xs, grid.ny - 1), owned(i, grid.ny - 1));
+    if (owns_bottom()) local_sets.unite(owned(xs, 0), owned(i, 0));
+  }
+  std::vector<std::int64_t> cluster(static_cast<std::size_t>(xm * ym), -1);  // local cluster of each node
+  std::int64_t clusters = 0;
+  for (std::size_t n = 0; n < cluster.size(); ++n) {
+    const std::size_t root = local_sets.find(n);
+    cluster[n] = root == n ? clusters++ : cluster[root];  // roots are the smallest member: seen first
+  }
+  std::int64_t offset = 0, total = 0;
+  MPI_Exscan(&clusters, &offset, 1, MPI_INT64_T, MPI_SUM, comm);
+  if (mpi_rank(comm) == 0) offset = 0;
+  MPI_Allreduce(&clusters, &total, 1, MPI_INT64_T, MPI_SUM, comm);
+  const std::int64_t top = total, bottom = total + 1;
+
+  PetscScalar** out = nullptr;
+  CRNFRAC_PETSC(DMDAVecGetArray(da, labels, &out));
+  for (PetscInt j = ys; j < ys + ym; ++j)
+    for (PetscInt i = xs; i < xs + xm; ++i) out[j][i] = static_cast<PetscScalar>(offset + cluster[owned(i, j)]);
+  CRNFRAC_PETSC(DMDAVecRestoreArray(da, labels, &out));
+  const PetscScalar* const* label = ghosted_view(labels);
+  std::vector<std::int64_t> links;  // pairs of global cluster labels joined by an edge
+  auto link = [&links](std::int64_t p, std::int64_t q) { links.insert(links.end(), {p, q}); };
+  for (PetscInt j = ys; j < ys + ym; ++j)
+    for (PetscInt i = xs; i < xs + xm; ++i) {
+      const auto mine = static_cast<std::int64_t>(label[j][i]);
+      if (i + 1 == xs + xm && right[ghosted(i, j)]) link(mine, static_cast<std::int64_t>(label[j][i + 1]));
+      if (j + 1 == ys + ym && up[ghosted(i, j)]) link(mine, static_cast<std::int64_t>(label[j + 1][i]));
+    }
+  release(label);
+  if (owns_top()) link(top, offset + cluster[owned(xs, grid.ny - 1)]);
+  if (owns_bottom()) link(bottom, offset + cluster[owned(xs, 0)]);
+
+  const int ranks = mpi_size(comm);
+  const int mine = static_cast<int>(links.size());
+  std::vector<int> counts(ranks), displs(ranks, 0);
+  MPI_Allgather(&mine, 1, MPI_INT, counts.data(), 1, MPI_INT, comm);
+  std::partial_sum(counts.begin(), counts.end() - 1, displs.begin() + 1);
+  std::vector<std::int64_t> all(static_cast<std::size_t>(displs.back() + counts.back()));
+  MPI_Allgatherv(links.data(), mine, MPI_INT64_T, all.data(), counts.data(), displs.data(), MPI_INT64_T, comm);
+
+  std::vector<std::int64_t> keys = all;
+  std::sort(keys.begin(), keys.end());
+  keys.erase(std::unique(keys.begin(), keys.end()), keys.end());
+  auto key = [&keys](std::int64_t l) {
+    return static_cast<std::size_t>(std::lower_bound(keys.begin(), keys.end(), l) - keys.begin());
+  };
+  DisjointSets merged(keys.size());
+  for (std::size_t k = 0; k < all.size(); k += 2) merged.unite(key(all[k]), key(all[k + 1]));
+  const std::size_t top_root = merged.find(key(top)), bottom_root = merged.find(key(bottom));
+  connected = top_root == bottom_root;
+
+  std::vector<double> cluster_value(static_cast<std::size_t>(clusters), 0.0);
+  for (std::int64_t c = 0; c < clusters; ++c) {
+    const std::size_t k = key(offset + c);
+    if (k == keys.size() || keys[k] != offset + c) continue;  // confined to this block, no bus bar
+    const std::size_t root = merged.find(k);
+    cluster_value[c] = root == top_root && root == bottom_root ? kFree : root == top_root ? 1.0 : 0.0;
+  }
+  std::vector<double> value(cluster.size());
+  for (PetscInt j = ys; j < ys + ym; ++j)
+    for (PetscInt i = xs; i < xs + xm; ++i) {
+      const std::size_t n = owned(i, j);
+      value[n] = j == grid.ny - 1 ? 1.0 : j == 0 ? 0.0 : cluster_value[cluster[n]];
+    }
+  return value;
+}
+
+// The Laplacian of the intact edges with the known potentials eliminated symmetrically (what
+// MatZeroRowsColumns would produce): a known node's row is the identity, an unknown node keeps all
+// incident conductances on its diagonal and moves its known neighbours to the right-hand side.
+void ResistanceSolver::Impl::assemble() {
+  CRNFRAC_PETSC(MatZeroEntries(A));
+  CRNFRAC_PETSC(VecSet(b, 0.0));
+  const PetscScalar* const* known = ghosted_view(fixed);
+  PetscScalar** rhs = nullptr;
+  CRNFRAC_PETSC(DMDAVecGetArray(da, b, &rhs));
+  for (PetscInt j = ys; j < ys + ym; ++j)
+    for (PetscInt i = xs; i < xs + xm; ++i) {
+      MatStencil row{};
+      row.i = i, row.j = j;
+      if (known[j][i] != kFree) {
+        const PetscScalar one = 1.0;
+        CRNFRAC_PETSC(MatSetValuesStencil(A, 1, &row, 1, &row, &one, INSERT_VALUES));
+        rhs[j][i] = known[j][i];
+        continue;
+      }
+      const std::array<std::array<PetscInt, 2>, 4> neighbours{{{i - 1, j}, {i + 1, j}, {i, j - 1}, {i, j + 1}}};
+      const std::array<bool, 4> intact{i > 0 && right[ghosted(i - 1, j)] != 0, right[ghosted(i, j)] != 0,
+                                       j > 0 && up[ghosted(i, j - 1)] != 0, up[ghosted(i, j)] != 0};
+      std::array<MatStencil, 5> cols{};
+      std::array<PetscScalar, 5> vals{};
+      PetscInt n = 1;
+      cols[0] = row;
+      vals[0] = 0.0;
+      for (std::size_t k = 0; k < 4; ++k) {
+        if (!intact[k]) continue;
+        const auto [ni, nj] = neighbours[k];
+        vals[0] += 1.0;
+        if (known[nj][ni] != kFree) {
+          rhs[j][i] += known[nj][ni];
+        } else {
+          cols[n].i = ni, cols[n].j = nj;
+          vals[n++] = -1.0;
+        }
+      }
+      CRNFRAC_PETSC(MatSetValuesStencil(A, 1, &row, n, cols.data(), vals.data(), INSERT_VALUES));
+    }
+  CRNFRAC_PETSC(DMDAVecRestoreArray(da, b, &rhs));
+  release(known);
+  CRNFRAC_PETSC(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
+  CRNFRAC_PETSC(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
+  CRNFRAC_PETSC(MatSetOption(A, MAT_SYMMETRIC, PETSC_TRUE));
+  CRNFRAC_PETSC(MatSetOption(A, MAT_SPD, PETSC_TRUE));
+}
+
+// Current through the intact vertical edges leaving each bus bar (the bars' own edges carry none).
+void ResistanceSolver::Impl::currents(ResistanceResult& r) {
+  const PetscScalar* const* v = ghosted_view(x);
+  double mine[2] = {0.0, 0.0};
+  for (PetscInt i = xs; i < xs + xm; ++i) {
+    if (owns_top() && up[ghosted(i, grid.ny - 2)]) mine[0] += 1.0 - v[grid.ny - 2][i];
+    if (owns_bottom() && up[ghosted(i, 0)]) mine[1] += v[1][i];
+  }
+  release(v);
+  double sum[2] = {0.0, 0.0};
+  MPI_Allreduce(mine, sum, 2, MPI_DOUBLE, MPI_SUM, comm);
+  r.current_top = sum[0];
+  r.current_bottom = sum[1];
+}
+
+ResistanceSolver::ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, const std::string& options_prefix)
+    : impl_(std::make_unique<Impl>()) {
+  if (grid.nx < 1 || grid.ny < 2 || !(grid.spacing > 0.0))
+    throw InputError(fmt::format("resistor grid: {} x {} nodes of spacing {}: need >= 1 x 2 nodes, spacing > 0",
+                                 grid.nx, grid.ny, grid.spacing));
+  petsc_initialize();
+  Impl& m = *impl_;
+  m.comm = comm;
+  m.grid = grid;
+  m.prefix = options_prefix;
+  CRNFRAC_PETSC(DMDACreate2d(comm, DM_BOUNDARY_NONE, DM_BOUNDARY_NONE, DMDA_STENCIL_STAR, grid.nx, grid.ny,
+                             PETSC_DECIDE, PETSC_DECIDE, 1, 1, nullptr, nullptr, &m.da));
+  CRNFRAC_PETSC(DMSetUp(m.da));
+  CRNFRAC_PETSC(DMDAGetCorners(m.da, &m.xs, &m.ys, nullptr, &m.xm, &m.ym, nullptr));
+  CRNFRAC_PETSC(DMDAGetGhostCorners(m.da, &m.gxs, &m.gys, nullptr, &m.gxm, &m.gym, nullptr));
+  CRNFRAC_PETSC(DMCreateMatrix(m.da, &m.A));
+  CRNFRAC_PETSC(DMCreateGlobalVector(m.da, &m.x));
+  CRNFRAC_PETSC(VecSet(m.x, 0.0));
+  CRNFRAC_PETSC(VecDuplicate(m.x, &m.b));
+  CRNFRAC_PETSC(VecDuplicate(m.x, &m.fixed));
+  CRNFRAC_PETSC(VecDuplicate(m.x, &m.labels));
+  CRNFRAC_PETSC(DMCreateLocalVector(m.da, &m.local));
+  CRNFRAC_PETSC(KSPCreate(comm, &m.ksp));
+  CRNFRAC_PETSC(KSPSetOptionsPrefix(m.ksp, options_prefix.c_str()));
+  CRNFRAC_PETSC(KSPSetType(m.ksp, KSPCG));
+  PC pc = nullptr;
+  CRNFRAC_PETSC(KSPGetPC(m.ksp, &pc));
+  CRNFRAC_PETSC(PCSetType(pc, PCGAMG));
+  CRNFRAC_PETSC(KSPSetTolerances(m.ksp, 1e-12, PETSC_DEFAULT, PETSC_DEFAULT, 10000));
+  CRNFRAC_PETSC(KSPSetInitialGuessNonzero(m.ksp, PETSC_TRUE));
+  check_options(KSPSetFromOptions(m.ksp), options_prefix);
+}
+
+ResistanceSolver::~ResistanceSolver() {
+  Impl& m = *impl_;
+  KSPDestroy(&m.ksp);
+  for (Vec* v : {&m.x, &m.b, &m.fixed, &m.labels, &m.local}) VecDestroy(v);
+  MatDestroy(&m.A);
+  DMDestroy(&m.da);
+}
+
+const ResistorGrid& ResistanceSolver::grid() const { return impl_->grid; }
+
+ResistanceResult ResistanceSolver::solve(std::span<const Segment> cracks) {
+  Impl& m = *impl_;
+  ResistanceResult r;
+  r.intact_resistance = m.grid.intact_resistance();
+  r.removed_edges = m.cut_edges(cracks);
+  const std::vector<double> value = m.pin_values(r.connected);
+
+  std::int64_t counts[2] = {0, 0};  // pinned, unknown
+  PetscScalar** out = nullptr;
+  CRNFRAC_PETSC(DMDAVecGetArray(m.da, m.fixed, &out));
+  for (PetscInt j = m.ys; j < m.ys + m.ym; ++j)
+    for (PetscInt i = m.xs; i < m.xs + m.xm; ++i) {
+      const double v = value[m.owned(i, j)];
+      out[j][i] = v;
+      if (j > 0 && j + 1 < m.grid.ny) ++counts[v == kFree ? 1 : 0];
+    }
+  CRNFRAC_PETSC(DMDAVecRestoreArray(m.da, m.fixed, &out));
+  std::int64_t totals[2] = {0, 0};
+  MPI_Allreduce(counts, totals, 2, MPI_INT64_T, MPI_SUM, m.comm);
+  r.pinned_nodes = totals[0];
+
+  if (!r.connected) {  // an expected outcome of a crack that has run through
+    r.resistance = std::numeric_limits<double>::infinity();
+    r.converged_reason = "NO_PATH_BETWEEN_BUS_BARS";
+    return r;
+  }
+  if (totals[1] == 0) {  // every node is on a bus bar
+    CRNFRAC_PETSC(VecCopy(m.fixed, m.x));
+    r.converged_reason = "NO_UNKNOWNS";
+  } else {
+    m.assemble();
+    CRNFRAC_PETSC(KSPSetOperators(m.ksp, m.A, m.A));
+    CRNFRAC_PETSC(KSPSolve(m.ksp, m.b, m.x));
+    KSPConvergedReason reason{};
+    PetscInt iterations = 0;
+    CRNFRAC_PETSC(KSPGetConvergedReason(m.ksp, &reason));
+    CRNFRAC_PETSC(KSPGetIterationNumber(m.ksp, &iterations));
+    r.iterations = static_cast<int>(iterations);
+    r.converged_reason = KSPConvergedReasons[reason];
+    if (reason < 0)
+      throw std::runtime_error(fmt::format("resistance: the -{} KSP solve failed ({}) after {} iterations", m.prefix,
+                                           r.converged_reason, r.iterations));
+  }
+  m.currents(r);
+  r.resistance = 1.0 / r.current_top;
+  return r;
+}
+
+}  // namespace crnfrac

@@ -1,0 +1,216 @@
+// Resistor-grid model of the conducting layer: exact values of the intact grid, Rayleigh bounds for a
+// straight cut, open circuits, floating islands, the dual vs literal cut rule, and the same numbers
+// on the ranks of MPI_COMM_WORLD as on one rank.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "crnfrac/error.hpp"
+#include "crnfrac/lattice.hpp"
+#include "crnfrac/parallel.hpp"
+#include "crnfrac/resistance.hpp"
+
+namespace crnfrac {
+namespace {
+
+// PETSc must be finalised before mpi_main calls MPI_Finalize.
+class PetscEnvironment : public ::testing::Environment {
+public:
+  void TearDown() override { petsc_finalize(); }
+};
+const auto* const kPetsc = ::testing::AddGlobalTestEnvironment(new PetscEnvironment);
+
+ResistorGrid unit_grid(int nx, int ny) {
+  ResistorGrid g;
+  g.nx = nx, g.ny = ny;
+  return g;
+}
+
+ResistanceResult solve(const ResistorGrid& grid, const std::vector<Segment>& cracks, MPI_Comm comm = MPI_COMM_WORLD) {
+  ResistanceSolver solver(comm, grid);
+  return solver.solve(cracks);
+}
+
+// Segments cutting every edge incident to nodes (i, j), i0 <= i < i1, j0 <= j < j1 (unit grid).
+std::vector<Segment> remove_nodes(int i0, int i1, int j0, int j1) {
+  std::vector<Segment> s;
+  for (int j = j0; j <= j1; ++j) s.push_back({{i0 - 0.5, j - 0.5}, {i1 - 0.5, j - 0.5}});
+  for (int i = i0; i <= i1; ++i) s.push_back({{i - 0.5, j0 - 0.5}, {i - 0.5, j1 - 0.5}});
+  return s;
+}
+
+TEST(Resistance, IntactGridIsColumnsInSeriesAndParallel) {
+  for (auto [nx, ny] : {std::pair{1, 2}, {3, 2}, {7, 5}, {40, 31}, {13, 60}}) {
+    const ResistanceResult r = solve(unit_grid(nx, ny), {});
+    const double r0 = static_cast<double>(ny - 1) / nx;
+    EXPECT_TRUE(r.connected);
+    EXPECT_NEAR(r.resistance / r0, 1.0, 1e-10) << nx << " x " << ny;
+    EXPECT_NEAR(r.intact_resistance, r0, 1e-15);
+    EXPECT_NEAR(r.current_bottom / r.current_top, 1.0, 1e-10);
+    EXPECT_EQ(r.removed_edges, 0);
+    EXPECT_EQ(r.pinned_nodes, 0);
+  }
+}
+
+TEST(Resistance, GridCoversTheBoundingBoxCentred) {
+  const std::vector<Vec2> points{{1.0, 2.0}, {10.2, 7.0}, {4.0, 3.0}};
+  const ResistorGrid g = grid_covering(points, 0.5);
+  EXPECT_EQ(g.nx, 20);  // 9.2 / 0.5 = 18.4 cells -> 19 cells
+  EXPECT_EQ(g.ny, 11);  // exactly 10 cells
+  EXPECT_NEAR(g.origin.x + 0.5 * (g.nx - 1) * g.spacing, 5.6, 1e-12);
+  EXPECT_NEAR(g.origin.y, 2.0, 1e-12);
+  EXPECT_LE(g.origin.x, 1.0);
+  EXPECT_GE(g.node(g.nx - 1, 0).x, 10.2);
+}
+
+TEST(Resistance, CompleteHorizontalCutIsAnOpenCircuit) {
+  const ResistorGrid g = unit_grid(30, 21);
+  const ResistanceResult r = solve(g, {{{-1.0, 10.5}, {30.0, 10.5}}});
+  EXPECT_FALSE(r.connected);
+  EXPECT_TRUE(std::isinf(r.resistance) && r.resistance > 0);
+  EXPECT_EQ(r.current_top, 0.0);
+  EXPECT_EQ(r.removed_edges, 30);
+  // Leaving one column open gives a finite resistance again, above the fully cut-off bounds.
+  const ResistanceResult open = solve(g, {{{-1.0, 10.5}, {28.5, 10.5}}});
+  EXPECT_TRUE(open.connected);
+  EXPECT_GT(open.resistance, 19.0 / 30 + 1.0);
+  EXPECT_LE(open.resistance, 20.0 / 1 + 1e-9);
+}
+
+// Rayleigh monotonicity: shorting every row gives (ny - 2) / nx + 1 / (nx - n) from below;
+// removing the n cut columns entirely gives (ny - 1) / (nx - n) from above, i.e. R0 Lx / (Lx - l).
+TEST(Resistance, CutFromTheLeftGrowsBetweenRayleighBoundsAndDiverges) {
+  const int nx = 41, ny = 31;
+  const ResistorGrid g = unit_grid(nx, ny);
+  ResistanceSolver solver(MPI_COMM_WORLD, g);
+  double previous = g.intact_resistance();
+  for (int n : {0, 5, 10, 20, 30, 36, 40}) {
+    const std::vector<Segment> cut{{{-1.0, 15.5}, {n - 0.5, 15.5}}};
+    const ResistanceResult r = solver.solve(n > 0 ? cut : std::vector<Segment>{});
+    const double lower = (ny - 2.0) / nx + 1.0 / (nx - n), upper = (ny - 1.0) / (nx - n);
+    EXPECT_EQ(r.removed_edges, n);
+    EXPECT_GE(r.resistance, lower * (1 - 1e-10)) << n;
+    EXPECT_LE(r.resistance, upper * (1 + 1e-10)) << n;
+    if (n > 0) {
+      EXPECT_GT(r.resistance, previous) << n;
+    }
+    previous = r.resistance;
+  }
+  EXPECT_GT(previous, 1.0 + 29.0 / 41);  // one edge left: at least that resistor in series
+}
+
+TEST(Resistance, FloatingIslandEqualsRemovingItsNodes) {
+  const ResistorGrid g = unit_grid(25, 25);
+  // A closed square loop around nodes 8..15 x 8..15.
+  const std::vector<Segment> loop{{{7.5, 7.5}, {15.5, 7.5}}, {{15.5, 7.5}, {15.5, 15.5}},
+                                  {{15.5, 15.5}, {7.5, 15.5}}, {{7.5, 15.5}, {7.5, 7.5}}};
+  const ResistanceResult island = solve(g, loop);
+  const ResistanceResult removed = solve(g, remove_nodes(8, 16, 8, 16));
+  EXPECT_EQ(island.removed_edges, 4 * 8);
+  EXPECT_EQ(island.pinned_nodes, 64);
+  EXPECT_EQ(removed.pinned_nodes, 64);
+  EXPECT_NEAR(island.resistance / removed.resistance, 1.0, 1e-10);
+  EXPECT_GT(island.resistance, g.intact_resistance() * 1.01);
+  EXPECT_NEAR(island.current_bottom / island.current_top, 1.0, 1e-10);
+}
+
+// A pocket cut off except towards the top bus bar hangs on the bar: it is solved for (V = 1 there,
+// not pinned) and carries no current, so R is that of the grid without the pocket's nodes.
+TEST(Resistance, PocketOnOneBusBarCarriesNoCurrent) {
+  const ResistorGrid g = unit_grid(20, 20);
+  const std::vector<Segment> pocket{{{4.5, 19.5}, {4.5, 10.5}}, {{4.5, 10.5}, {9.5, 10.5}}, {{9.5, 10.5}, {9.5, 19.5}}};
+  const ResistanceResult r = solve(g, pocket);
+  const ResistanceResult removed = solve(g, remove_nodes(5, 10, 11, 19));
+  EXPECT_TRUE(r.connected);
+  EXPECT_EQ(r.pinned_nodes, 0);
+  EXPECT_EQ(removed.pinned_nodes, 5 * 8);
+  EXPECT_NEAR(r.current_bottom / r.current_top, 1.0, 1e-10);
+  EXPECT_NEAR(r.resistance / removed.resistance, 1.0, 1e-10);
+}
+
+// Touching cases are decided as if the grid were shifted by (e, e^2): a cut lying on a grid row
+// removes the vertical edges below that row, never both sides of it nor the row's own edges.
+TEST(Resistance, SegmentAlongAGridLineCutsOneSide) {
+  const ResistorGrid g = unit_grid(10, 10);
+  const ResistanceResult r = solve(g, {{{2.0, 5.0}, {6.0, 5.0}}});  // through nodes (2..6, 5)
+  EXPECT_EQ(r.removed_edges, 4);  // below nodes 2..5: the shifted node 6 lies past the end
+  const ResistanceResult shifted = solve(g, {{{2.0, 4.999}, {6.0, 4.999}}});
+  EXPECT_NEAR(r.resistance / shifted.resistance, 1.0, 1e-10);
+  // Two segments meeting at a grid node leave no gap there.
+  const ResistanceResult joined = solve(g, {{{-1.0, 4.0}, {5.0, 5.0}}, {{5.0, 5.0}, {10.0, 4.0}}});
+  EXPECT_FALSE(joined.connected);
+}
+
+TEST(Resistance, SameResultOnAllRanksAsOnOne) {
+  const ResistorGrid g = unit_grid(37, 29);
+  std::vector<Segment> cracks;
+  for (int k = 0; k < 12; ++k) {  // scattered slanted cuts and one long one
+    const double x = 3.1 * k, y = 4.0 + 1.7 * (k % 9);
+    cracks.push_back({{x, y}, {x + 2.3, y + 1.1 * ((k % 3) - 1)}});
+  }
+  cracks.push_back({{-1.0, 14.2}, {20.3, 13.7}});
+  const ResistanceResult world = solve(g, cracks, MPI_COMM_WORLD);
+  const ResistanceResult self = solve(g, cracks, MPI_COMM_SELF);
+  EXPECT_EQ(world.removed_edges, self.removed_edges);
+  EXPECT_EQ(world.pinned_nodes, self.pinned_nodes);
+  EXPECT_NEAR(world.resistance / self.resistance, 1.0, 1e-10);
+  EXPECT_GT(world.resistance, g.intact_resistance());
+}
+
+TEST(Resistance, DualSegmentIsThePerpendicularBisector) {
+  Network net;
+  net.box.length = {10.0, 10.0};
+  net.box.periodic = {true, false};
+  net.position = {{1.0, 1.0}, {1.0, 3.0}, {9.0, 5.0}, {1.0, 5.0}};
+  net.bonds = {{0, 1}, {2, 3}};  // bond 1 crosses the periodic x boundary
+  const std::vector<std::int32_t> broken{0, 1};
+  const auto dual = crack_segments(net, broken, CutRule::dual);
+  ASSERT_EQ(dual.size(), 6u);  // each with its images at -Lx and +Lx
+  EXPECT_NEAR(dual[0].a.x, 1.0 + std::sqrt(3.0), 1e-12);
+  EXPECT_NEAR(dual[0].b.x, 1.0 - std::sqrt(3.0), 1e-12);
+  EXPECT_NEAR(dual[0].a.y, 2.0, 1e-12);
+  EXPECT_NEAR(dual[2].a.x, 11.0 + std::sqrt(3.0), 1e-12);
+  EXPECT_NEAR(dual[3].a.x, 10.0, 1e-12);  // beside atom 2 ...
+  EXPECT_NEAR(dual[4].a.x, 0.0, 1e-12);   // ... and its image beside atom 3
+  EXPECT_NEAR(dual[3].a.y, 5.0 - std::sqrt(3.0), 1e-12);
+  const auto literal = crack_segments(net, broken, CutRule::literal);
+  ASSERT_EQ(literal.size(), 6u);
+  EXPECT_EQ(literal[0].a, (Vec2{1.0, 1.0}));
+  EXPECT_EQ(literal[0].b, (Vec2{1.0, 3.0}));
+  EXPECT_EQ(literal[3].b, (Vec2{11.0, 5.0}));
+  EXPECT_THROW(crack_segments(net, std::vector<std::int32_t>{2}, CutRule::dual), InputError);
+}
+
+// A zigzag honeycomb cut along its midline breaks bonds parallel to the current: their dual edges
+// separate the bus bars, the bonds themselves cut no current line.
+TEST(Resistance, DualRuleCutsCurrentParallelToBrokenBonds) {
+  HoneycombSpec spec;
+  spec.width = 10;  // an odd number of rows below the midline: it crosses the vertical bonds
+  spec.length = 10;
+  const Network net = make_honeycomb(spec);
+  const ResistorGrid g = grid_covering(net.position, 0.5 * spec.a);
+  const double y_mid = g.origin.y + 0.5 * (g.ny - 1) * g.spacing;
+  const auto through = straight_cut_bonds(net, y_mid, 1e9);
+  ASSERT_EQ(through.size(), 10u);
+  for (std::int32_t b : through) EXPECT_NEAR(std::abs(net.bond_vector(b).x), 0.0, 1e-12);
+  const ResistanceResult dual = solve(g, crack_segments(net, through, CutRule::dual));
+  const ResistanceResult literal = solve(g, crack_segments(net, through, CutRule::literal));
+  EXPECT_FALSE(dual.connected);
+  EXPECT_TRUE(literal.connected);
+  EXPECT_LT(literal.relative(), 1.05);
+
+  const double lx = g.node(g.nx - 1, 0).x - g.origin.x;
+  const auto half = straight_cut_bonds(net, y_mid, g.origin.x + 0.5 * lx);
+  const ResistanceResult dual_half = solve(g, crack_segments(net, half, CutRule::dual));
+  const ResistanceResult literal_half = solve(g, crack_segments(net, half, CutRule::literal));
+  // Rayleigh bounds for the n grid columns under the cut (x < l): rows shorted, columns removed.
+  int n = 0;
+  while (g.node(n, 0).x < 4.5 * std::sqrt(3.0) * spec.a) ++n;
+  const double lower = ((g.ny - 2.0) / g.nx + 1.0 / (g.nx - n)) / g.intact_resistance();
+  EXPECT_GT(dual_half.relative(), lower);
+  EXPECT_LT(dual_half.relative(), static_cast<double>(g.nx) / (g.nx - n));
+  EXPECT_LT(literal_half.relative(), 1.0 + 0.5 * (dual_half.relative() - 1.0));
+}
+
+}  // namespace
+}  // namespace crnfrac
