@@ -4,10 +4,12 @@
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 
 #include "crnfrac/model.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/sample_io.hpp"
 
 namespace crnfrac::cli {
 
@@ -24,5 +26,10 @@ void say(fmt::format_string<Args...> format, Args&&... args) {
 }
 
 void print_json(const nlohmann::json& record);  // rank 0, stdout, indented
+
+// Sample /parameters lookups: was the sample made by `generator` (e.g. "honeycomb"), and a
+// numeric attribute (double or integer) if present.
+bool made_by(const Parameters& parameters, const std::string& generator);
+std::optional<double> number_parameter(const Parameters& parameters, const std::string& key);
 
 }  // namespace crnfrac::cli
