@@ -48,7 +48,12 @@ void add_griffith(CLI::App& app) {
                        "/parameters B and mu; pass --B and --mu (e.g. from crnfrac elastic on the matching torus)");
     }
     if (!(moduli.B + moduli.mu > 0.0)) throw InputError(fmt::format("griffith: B + mu = {} must be > 0", moduli.B + moduli.mu));
-    const Griffith g = compute_griffith(sample.network, opt->model, moduli);
+    Griffith g;
+    try {
+      g = compute_griffith(sample.network, opt->model, moduli);
+    } catch (const InputError& e) {
+      throw InputError(opt->input + ": " + e.what());  // name the file the strip came from
+    }
     if (opt->json) {
       print_json({{"delta_G", g.delta_G}, {"delta_G_discrete", g.delta_G_discrete},
                   {"delta_G_continuum", g.delta_G_continuum}, {"n_b", g.n_b}, {"W", g.W}, {"L_x", g.length},
