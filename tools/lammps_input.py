@@ -10,6 +10,7 @@ LAMMPS's harmonic bond never breaks: compare only while every bond is shorter th
 Run as a script for the pieces tools/lammps-compare needs:
   lammps_input.py perturb IN.data OUT.data --sigma S --seed N --max-length L
   lammps_input.py energy-script DATA --k-r X --k-theta X --a X --dump FILE [--write-data F] > in.lmp
+  lammps_input.py md-script DATA --dt DT --steps N [--grip-speed V] [--temperature T] > in.md
   lammps_input.py compare LAMMPS.log LAMMPS.dump CRNFRAC.json CRNFRAC.forces --tolerance T
 """
 import argparse
@@ -76,7 +77,7 @@ def energy_force_commands(dump_path, write_data=None):
     return lines
 
 
-def md_commands(dt, steps, thermo_every=100, grip_speed=0.0, velocity_seed=None, temperature=0.0):
+def md_commands(dt, steps, thermo_every=100, grip_speed=0.0, velocity_seed=12345, temperature=0.0):
     """Plain NVE on the free atoms (type 1) with the grips (types 2, 3) held or pulled apart at
     +-grip_speed/2 along y, the crnfrac strip convention. No Kelvin dashpot and no breaking:
     a speed benchmark on the same network, not a fracture run."""
@@ -91,7 +92,7 @@ def md_commands(dt, steps, thermo_every=100, grip_speed=0.0, velocity_seed=None,
         f"fix pull_top top move linear 0 {grip_speed / 2:.17g} 0",
     ]
     if temperature > 0.0:
-        lines.insert(4, f"velocity free create {temperature:.17g} {velocity_seed or 12345} dist gaussian")
+        lines.insert(4, f"velocity free create {temperature:.17g} {velocity_seed} dist gaussian")
     lines.append(f"run {steps}")
     return lines
 
@@ -219,6 +220,17 @@ def main(argv):
     s.add_argument("--a", type=float, default=4.0)
     s.add_argument("--dump", required=True)
     s.add_argument("--write-data", help="also write the system with LAMMPS's write_data")
+    m = sub.add_parser("md-script")
+    m.add_argument("data")
+    m.add_argument("--k-r", type=float, default=1.0)
+    m.add_argument("--k-theta", type=float, default=1.0)
+    m.add_argument("--a", type=float, default=4.0)
+    m.add_argument("--dt", type=float, required=True)
+    m.add_argument("--steps", type=int, required=True)
+    m.add_argument("--thermo", type=int, default=100)
+    m.add_argument("--grip-speed", type=float, default=0.0)
+    m.add_argument("--temperature", type=float, default=0.0)
+    m.add_argument("--seed", type=int, default=12345)
     c = sub.add_parser("compare")
     c.add_argument("log")
     c.add_argument("dump")
@@ -232,6 +244,10 @@ def main(argv):
         print(f"perturbed {args.output}: sigma {args.sigma}, seed {args.seed}, bond lengths {lo:.4f} .. {hi:.4f}")
     elif args.command == "energy-script":
         lines = model_commands(args.data, args.k_r, args.k_theta, args.a) + energy_force_commands(args.dump, args.write_data)
+        print("\n".join(lines))
+    elif args.command == "md-script":
+        lines = model_commands(args.data, args.k_r, args.k_theta, args.a) + md_commands(
+            args.dt, args.steps, args.thermo, args.grip_speed, args.seed, args.temperature)
         print("\n".join(lines))
     else:
         r = compare(args.log, args.dump, args.json, args.forces)
