@@ -390,7 +390,12 @@ ResistanceSolver::ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, cons
   CRNFRAC_PETSC(KSPSetType(m.ksp, KSPCG));
   PC pc = nullptr;
   CRNFRAC_PETSC(KSPGetPC(m.ksp, &pc));
+  // BoomerAMG needs ~10 CG iterations on a 1400 x 1000 grid, GAMG ~75 (docs/resistance.md).
+#if defined(PETSC_HAVE_HYPRE)
+  CRNFRAC_PETSC(PCSetType(pc, PCHYPRE));
+#else
   CRNFRAC_PETSC(PCSetType(pc, PCGAMG));
+#endif
   CRNFRAC_PETSC(KSPSetTolerances(m.ksp, 1e-12, PETSC_DEFAULT, PETSC_DEFAULT, 10000));
   CRNFRAC_PETSC(KSPSetInitialGuessNonzero(m.ksp, PETSC_TRUE));
   check_options(KSPSetFromOptions(m.ksp), options_prefix);

@@ -73,7 +73,8 @@ struct ResistanceResult {
 
 // A resistor grid distributed over the ranks of `comm` (a PETSc DMDA) with its matrix and solver,
 // reused from solve to solve; the previous potential is the next initial guess. PETSc options with
-// `options_prefix` (default -res_) override the defaults: CG, GAMG, rtol 1e-12.
+// `options_prefix` (default -res_) override the defaults: CG, BoomerAMG (GAMG without hypre),
+// rtol 1e-12.
 class ResistanceSolver {
 public:
   ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, const std::string& options_prefix = "res_");
