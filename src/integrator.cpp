@@ -104,7 +104,10 @@ void Dynamics::step() {
 }
 
 Observables Dynamics::observe() {
-  if (!forces_fresh_) refresh_forces();  // also books breaks of the current positions
+  if (!forces_fresh_) {  // (forces are fresh only if this step was observed already)
+    dissipation_before_refresh_ = kernel_.dissipation_sum();
+    refresh_forces();  // also books breaks of the current positions
+  }
   Observables o;
   o.step = step_;
   o.time = time();
@@ -121,7 +124,7 @@ Observables Dynamics::observe() {
   const LocalEnergy e = kernel_.energy(state_);
   local[1] = e.bond + e.angle;
   // the dashpot work up to t_n: the power at t_n counts half (it acts over [t_n, t_n+1])
-  local[2] = (kernel_.dissipated() - 0.5 * kernel_.last_power()) * params_.dt;
+  local[2] = 0.5 * (dissipation_before_refresh_ + kernel_.dissipation_sum()) * params_.dt;
   local[3] = kernel_.removed_at_breaks();
   local[4] = static_cast<double>(kernel_.broken_counted());
   double global[8];
@@ -185,7 +188,7 @@ GlobalState Dynamics::gather_state() const {
   g.broken.assign(global_bonds_, 0);
   for (std::size_t k = 0; k < all_bidx.size(); ++k) g.broken[all_bidx[k]] = static_cast<std::uint8_t>(all_flag[k]);
   g.step = step_;
-  double acc[2] = {kernel_.dissipated(), kernel_.removed_at_breaks()}, sum[2];
+  double acc[2] = {kernel_.dissipation_sum(), kernel_.removed_at_breaks()}, sum[2];
   MPI_Allreduce(acc, sum, 2, MPI_DOUBLE, MPI_SUM, comm_);
   g.dissipated_per_dt = sum[0];
   g.removed = sum[1];

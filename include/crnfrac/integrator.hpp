@@ -77,6 +77,7 @@ private:
   std::vector<double> fx_, fy_, dt_over_m_;
   std::vector<double> bond_mid_x_;  // wrapped reference midpoint x of every local bond (tip position)
   bool forces_fresh_ = false;       // fx_/fy_ hold F(x, v) of the current state
+  double dissipation_before_refresh_ = 0.0;
   std::int64_t step_ = 0;
   double force_seconds_ = 0.0, halo_seconds_ = 0.0;
 };

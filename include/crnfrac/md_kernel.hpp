@@ -42,14 +42,14 @@ public:
   int compute(const AtomState& s, std::span<double> fx, std::span<double> fy);
 
   LocalEnergy energy(const AtomState& s) const;  // potential energy, broken bonds at the plateau
-  double dissipated() const { return dissipated_per_dt_; }   // sum of dashpot power over calls, counted terms
-  double last_power() const { return last_power_; }          // its last term
-  double removed_at_breaks() const { return removed_; }     // angle energy dropped when bonds broke, counted
-  void set_broken(std::span<const std::uint8_t> local_broken);  // one flag per local bond
-  void set_accumulators(double dissipated_per_dt, double removed) { dissipated_per_dt_ = dissipated_per_dt; removed_ = removed; }
+  // Sum over calls of the dashpot power of the counted terms (times dt: the dissipated energy).
+  double dissipation_sum() const;
+  double removed_at_breaks() const { return removed_; }  // angle energy dropped when bonds broke, counted
+  void set_accumulators(double dissipation_sum, double removed);  // restart: totals (give 0 on all but one rank)
+  void set_broken(std::span<const std::uint8_t> local_broken);      // one flag per local bond
 
   std::size_t bond_count() const { return i0_.size(); }
-  std::size_t angle_count() const { return vertex_.size(); }
+  std::size_t angle_count() const { return bond1_.size(); }
   bool broken(std::size_t local_bond) const { return broken_[local_bond] != 0; }
   bool counted_bond(std::size_t local_bond) const { return bond_counted_[local_bond] != 0; }
   std::int64_t broken_counted() const;  // broken bonds this rank counts
@@ -58,29 +58,31 @@ public:
   std::size_t memory_bytes() const;
 
 private:
-  void record_breaks(const AtomState& s);
+  void record_breaks();
 
   const LocalDomain& domain_;
   KernelParams p_;
-  // bonds (local atom indices; shift: periodic image offset added to x[i1] - x[i0])
+  Box box_;
+  // bonds (local atom indices; image: periodic images to add to x[i1] - x[i0])
   std::vector<std::int32_t> i0_, i1_;
-  std::vector<double> shift_x_, shift_y_;
+  std::vector<std::int8_t> image_x_, image_y_;
   std::vector<double> live_;             // 1 intact, 0 broken: multiplies the bond's force
   std::vector<std::uint8_t> broken_;     // persistent flag, kept in step with live_
   std::vector<std::uint8_t> bond_counted_;
-  std::vector<double> dx_, dy_, dvx_, dvy_;  // per-bond separation (and relative velocity) of this call
+  std::vector<double> dx_, dy_, inv_r_, dvx_, dvy_;  // per-bond separation, 1/r (and relative velocity) of this call
   std::vector<double> bond_fx_, bond_fy_;    // force on the first atom; one extra zero slot at the end
-  // angles (bonds by local index; sign: +1 if the bond points from the vertex, else -1)
-  std::vector<std::int32_t> vertex_, bond1_, bond2_;
-  std::vector<double> sign1_, sign2_;
+  std::vector<double> bond_work_;            // dashpot power summed over calls
+  // angles (bonds by local index; sign: +1 if the bond points away from the vertex, else -1)
+  std::vector<std::int32_t> bond1_, bond2_;
+  std::vector<std::int8_t> sign1_, sign2_;
   std::vector<std::uint8_t> angle_counted_;
-  std::vector<double> angle_f_x_, angle_f_y_;  // [2a] on end1, [2a+1] on end2; one extra zero slot
-  std::vector<double> vertex_fx_, vertex_fy_;  // per local atom: minus the sum over its angles, in order
+  std::vector<double> angle_f_x_, angle_f_y_;  // [a] on end1, [na + 1 + a] on end2; zeros at [na], [2na + 1]
+  std::vector<double> angle_work_;             // damped 3-body power summed over calls (if damped)
   // gather lists, slot-major: entry k of owned atom i at [k * owned + i]
-  int bond_slots_ = 0, angle_slots_ = 0;
-  std::vector<std::int32_t> bond_entry_, angle_entry_;
-  std::vector<double> bond_entry_sign_;
-  double dissipated_per_dt_ = 0.0, removed_ = 0.0, last_power_ = 0.0;
+  int vertex_slots_ = 0, bond_slots_ = 0, angle_slots_ = 0;
+  std::vector<std::int32_t> vertex_entry_, bond_entry_, angle_entry_;
+  std::vector<std::int8_t> bond_entry_sign_;
+  double dissipation_offset_ = 0.0, removed_ = 0.0;
   std::vector<std::int32_t> last_breaks_;
 };
 

@@ -1,11 +1,75 @@
+// crnfrac bench: the fracture engine's MD loop (breaking and Kelvin viscosity on) on a honeycomb
+// strip or a sample file, timed without setup; prints atom-steps/s in total and per rank.
 #include "cli/commands.hpp"
-#include "crnfrac/error.hpp"
+#include "cli/common.hpp"
+#include "crnfrac/integrator.hpp"
+#include "crnfrac/lattice.hpp"
+#include "crnfrac/sample_io.hpp"
 
 namespace crnfrac::cli {
 
 void add_bench(CLI::App& app) {
-  auto* cmd = app.add_subcommand("bench", "(not yet implemented)");
-  cmd->callback([] { throw InputError("crnfrac bench is not implemented yet"); });
+  auto* cmd = app.add_subcommand("bench", "time the fracture MD loop (atom-steps/s) on a honeycomb strip or a sample");
+  struct Options {
+    HoneycombSpec spec{162, 272};
+    std::string sample;
+    Model model;
+    DynamicsParams dynamics;
+    double strain = 0.1;
+    std::int64_t steps = 2000;
+    bool json = false;
+  };
+  auto opt = std::make_shared<Options>();
+  opt->dynamics.kernel.eta = 1.5;
+  opt->dynamics.dt = 0.02;
+  cmd->add_option("--width", opt->spec.width, "honeycomb atom levels across y")->capture_default_str();
+  cmd->add_option("--length", opt->spec.length, "honeycomb atoms per level along x")->capture_default_str();
+  cmd->add_option("--sample", opt->sample, "benchmark this strip sample instead (H5MD)")->check(CLI::ExistingFile);
+  add_model_options(cmd, opt->model);
+  cmd->add_option("--eta", opt->dynamics.kernel.eta, "Kelvin viscosity eta")->capture_default_str();
+  cmd->add_option("--dt", opt->dynamics.dt, "time step")->capture_default_str();
+  cmd->add_option("--strain", opt->strain, "affine grip strain Delta/W (a seed crack of length W is cut)")->capture_default_str();
+  cmd->add_option("--steps", opt->steps, "time steps")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_flag("--json", opt->json, "print a JSON record");
+  cmd->callback([opt] {
+    validate(opt->model);
+    Network net = opt->sample.empty() ? make_honeycomb(opt->spec) : read_sample(opt->sample).network;
+    const auto [bottom, top] = grip_levels(net, opt->sample.empty() ? "honeycomb" : opt->sample);
+    apply_affine_strain(net, opt->strain * (top - bottom));
+    const auto seed = seed_crack(net, top - bottom);
+    DynamicsParams p = opt->dynamics;
+    p.kernel.model = opt->model;
+    const auto angles = derive_angles(net);
+    const auto partition = partition_strips(net, mpi_size(), MPI_COMM_WORLD);
+    Dynamics dyn(net, angles, partition, p, grip_mask(net), {}, seed, MPI_COMM_WORLD);
+    for (int s = 0; s < 20; ++s) dyn.step();  // warm up caches and the network
+    const double force0 = dyn.force_seconds(), halo0 = dyn.halo_seconds();
+    MPI_Barrier(MPI_COMM_WORLD);
+    const double t0 = MPI_Wtime();
+    for (std::int64_t s = 0; s < opt->steps; ++s) dyn.step();
+    MPI_Barrier(MPI_COMM_WORLD);
+    const double seconds = MPI_Wtime() - t0;
+    const Observables o = dyn.observe();
+    const int ranks = mpi_size();
+    const double rate = static_cast<double>(net.atom_count()) * opt->steps / seconds;
+    double mem = static_cast<double>(dyn.memory_bytes()), mem_total = 0.0;
+    MPI_Allreduce(&mem, &mem_total, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    const double force = dyn.force_seconds() - force0, halo = dyn.halo_seconds() - halo0;
+    if (opt->json) {
+      print_json({{"atoms", net.atom_count()}, {"ranks", ranks}, {"steps", opt->steps}, {"seconds", seconds},
+                  {"atom_steps_per_s", rate}, {"atom_steps_per_s_per_rank", rate / ranks},
+                  {"force_seconds_rank0", force}, {"halo_seconds_rank0", halo},
+                  {"engine_bytes_per_atom", mem_total / net.atom_count()}, {"broken_bonds", o.broken_bonds},
+                  {"edge_cut", partition.edge_cut}, {"imbalance", partition.imbalance}});
+    } else {
+      say("bench: {} atoms, {} bonds, {} ranks, {} steps of dt {} (eta {}, breaking on)\n", net.atom_count(),
+          net.bond_count(), ranks, opt->steps, p.dt, p.kernel.eta);
+      say("  loop {:.3f} s: {:.4g} atom-steps/s ({:.4g} per rank); rank 0: forces {:.3f} s, halo {:.3f} s\n", seconds,
+          rate, rate / ranks, force, halo);
+      say("  engine memory {:.0f} bytes/atom; {} bonds broken; edge cut {}, imbalance {:.2f}%\n",
+          mem_total / net.atom_count(), o.broken_bonds, partition.edge_cut, 100 * partition.imbalance);
+    }
+  });
 }
 
 }  // namespace crnfrac::cli
