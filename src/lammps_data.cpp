@@ -55,7 +55,7 @@ struct DataLine {
 
 struct Section {
   int number = 0;    // line of the keyword
-  std::string hint;  // comment after the keyword, e.g. the atom style
+  std::string hint;  // first word of the comment after the keyword, e.g. the atom style
   std::vector<DataLine> lines;
 };
 
@@ -205,7 +205,10 @@ Network read_lammps_data(const std::string& path, const LammpsReadOptions& optio
       if (sections.contains(body)) where.fail(fmt::format("second {} section", body));
       current = &sections[std::string(body)];
       current->number = where.line;
-      if (hash != std::string_view::npos) current->hint = std::string(trim(full.substr(hash + 1)));
+      if (hash != std::string_view::npos) {  // "Atoms # angle": the first word is the style
+        const auto words = split(full.substr(hash + 1));
+        if (!words.empty()) current->hint = std::string(words.front());
+      }
       continue;
     }
     const auto tokens = split(body);
