@@ -64,12 +64,14 @@ Handle string_type(std::size_t length) {
 
 void quiet_errors() { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); }
 
-Handle create_file(const std::string& path) {
+Handle create_file(const std::string& path, const std::string& shown_as) {
   quiet_errors();
   Handle fapl{H5Pcreate(H5P_FILE_ACCESS), H5Pclose};
   H5Pset_libver_bounds(fapl, H5F_LIBVER_V18, H5F_LIBVER_LATEST);
   hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
-  if (id < 0) throw InputError(fmt::format("{}: cannot create file", path));
+  if (id < 0)
+    throw InputError(fmt::format("{}: cannot create file (does its directory exist and is it writable?)",
+                                 shown_as.empty() ? path : shown_as));
   return {id, H5Fclose};
 }
 

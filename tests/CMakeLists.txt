@@ -9,6 +9,8 @@ target_link_libraries(crnfrac_test_main PUBLIC crnfrac_core GTest::gtest)
 set(CRNFRAC_TEST_ENV
     OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
     OMPI_MCA_rmaps_base_oversubscribe=1 OMPI_MCA_btl_vader_single_copy_mechanism=none
+    # a singleton (no mpirun) crnfrac starts in 0.3 s instead of 1 s with these
+    OMPI_MCA_ess_singleton_isolated=1 OMPI_MCA_pml=ob1 OMPI_MCA_btl=self,vader
     CRNFRAC=$<TARGET_FILE:crnfrac> CRNFRAC_SOURCE_DIR=${PROJECT_SOURCE_DIR})
 
 function(crnfrac_add_mpi_test name np)

@@ -35,7 +35,8 @@ private:
 // Silences HDF5's own error printing; crnfrac reports errors itself.
 void quiet_errors();
 
-Handle create_file(const std::string& path);     // truncates; serial driver
+// Truncates; serial driver. Errors name `shown_as` (the final name of an atomically written file).
+Handle create_file(const std::string& path, const std::string& shown_as = {});
 Handle open_file(const std::string& path);       // read-only; InputError if unreadable or not HDF5
 Handle create_group(hid_t parent, const std::string& name);
 Handle open_group(hid_t parent, const std::string& name, const std::string& file);

@@ -43,7 +43,7 @@ void write_atomically(const std::string& path, Fn&& write) {
   const std::string tmp = temporary_name(path);
   try {
     {
-      h5::Handle file = h5::create_file(tmp);
+      h5::Handle file = h5::create_file(tmp, path);
       write(file.get());
     }
     commit_temporary(tmp, path);

@@ -3,7 +3,6 @@
 # names the offending file, key or value, and leave no output file (nor a *.tmp* file) behind.
 set -euo pipefail
 # Single-process MPI start-up without a daemon or UCX probing: ~0.3 s instead of ~1 s per call.
-export OMPI_MCA_ess_singleton_isolated=1 OMPI_MCA_pml=ob1 OMPI_MCA_btl=self,vader
 : "${CRNFRAC:?set CRNFRAC to the crnfrac binary}"
 py=/usr/bin/python3
 failures=0

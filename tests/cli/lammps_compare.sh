@@ -4,7 +4,6 @@
 # and a gripped strip (free y, shrink-wrapped in LAMMPS). tools/lammps-compare exits 1 otherwise.
 set -euo pipefail
 # Single-process MPI start-up without a daemon or UCX probing: ~0.3 s instead of ~1 s per call.
-export OMPI_MCA_ess_singleton_isolated=1 OMPI_MCA_pml=ob1 OMPI_MCA_btl=self,vader
 compare=$CRNFRAC_SOURCE_DIR/tools/lammps-compare
 export CRNFRAC
 "$compare" --seed 11 --k-r 1.3 --k-theta 1.7 --tolerance 1e-10

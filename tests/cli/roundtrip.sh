@@ -4,7 +4,6 @@
 # torus and a perturbed torus (non-zero energy, so "equal energy" is not trivially 0 = 0).
 set -euo pipefail
 # Single-process MPI start-up without a daemon or UCX probing: ~0.3 s instead of ~1 s per call.
-export OMPI_MCA_ess_singleton_isolated=1 OMPI_MCA_pml=ob1 OMPI_MCA_btl=self,vader
 : "${CRNFRAC:?set CRNFRAC to the crnfrac binary}"
 py=/usr/bin/python3
 helper=$CRNFRAC_SOURCE_DIR/tools/lammps_input.py
