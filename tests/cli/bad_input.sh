@@ -2,7 +2,6 @@
 # Issue 2's bad input: every case must exit with status 2, print exactly one line on stderr that
 # names the offending file, key or value, and leave no output file (nor a *.tmp* file) behind.
 set -euo pipefail
-# Single-process MPI start-up without a daemon or UCX probing: ~0.3 s instead of ~1 s per call.
 : "${CRNFRAC:?set CRNFRAC to the crnfrac binary}"
 py=/usr/bin/python3
 failures=0

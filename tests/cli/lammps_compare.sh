@@ -3,7 +3,6 @@
 # K = k_theta/2) to 1e-10 relative on perturbed honeycombs: a torus at non-default stiffnesses
 # and a gripped strip (free y, shrink-wrapped in LAMMPS). tools/lammps-compare exits 1 otherwise.
 set -euo pipefail
-# Single-process MPI start-up without a daemon or UCX probing: ~0.3 s instead of ~1 s per call.
 compare=$CRNFRAC_SOURCE_DIR/tools/lammps-compare
 export CRNFRAC
 "$compare" --seed 11 --k-r 1.3 --k-theta 1.7 --tolerance 1e-10

@@ -3,7 +3,6 @@
 # grips, box and boundary; so energies agree to round-off. Checked on a zigzag strip, an armchair
 # torus and a perturbed torus (non-zero energy, so "equal energy" is not trivially 0 = 0).
 set -euo pipefail
-# Single-process MPI start-up without a daemon or UCX probing: ~0.3 s instead of ~1 s per call.
 : "${CRNFRAC:?set CRNFRAC to the crnfrac binary}"
 py=/usr/bin/python3
 helper=$CRNFRAC_SOURCE_DIR/tools/lammps_input.py
