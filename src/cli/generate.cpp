@@ -1,11 +1,154 @@
+#include <cstdio>
+#include <optional>
+
 #include "cli/commands.hpp"
+#include "cli/common.hpp"
+#include "crnfrac/crn.hpp"
+#include "crnfrac/elastic.hpp"
 #include "crnfrac/error.hpp"
+#include "crnfrac/rings.hpp"
+#include "crnfrac/sample_io.hpp"
 
 namespace crnfrac::cli {
 
+namespace {
+
+struct GenerateOptions {
+  std::string deck, output, checkpoint;
+  Model model;
+  int width = 0, length = 0, min_ring = 0, max_ring = 0, local_radius = 0;
+  std::uint64_t seed = 0;
+  bool periodic_y = false, resume = false, elastic = true, quiet = false;
+  double checkpoint_seconds = 300.0, progress_seconds = 10.0;
+};
+
+// Quality figures of the torus, keyed for /parameters (physics.md section 7).
+void add_quality(Parameters& p, const RingStatistics& s) {
+  for (const auto& [n, count] : s.count) p[fmt::format("P{}", n)] = s.fraction(n);
+  p["ring_mean"] = s.mean;
+  p["mu2"] = s.mu2;
+  p["aboav_A"] = s.aboav_A;
+  p["aboav_alpha"] = s.aboav_alpha;
+  p["weaire_sum"] = s.weaire_sum;
+  p["rms_angle_deviation_deg"] = s.rms_angle_deviation_deg;
+  p["rms_bond_deviation"] = s.rms_bond_deviation;
+  p["energy_per_atom"] = s.energy_per_atom;
+  p["largest_hexagon_patch"] = std::int64_t{s.largest_hexagon_patch};
+  p["crossing_bonds"] = s.crossing_bonds;
+  p["undercoordinated_atoms"] = s.coordination[0] + s.coordination[1] + s.coordination[2];
+}
+
+Parameters describe(const CrnOptions& o, const Model& m, const std::string& deck) {
+  const CrnSchedule& s = o.schedule;
+  return {{"generator", std::string("www")},
+          {"deck", deck},
+          {"width", std::int64_t{o.width}},
+          {"length", std::int64_t{o.length}},
+          {"seed", static_cast<std::int64_t>(o.seed)},
+          {"a", m.a},
+          {"k_r", m.k_r},
+          {"k_theta", m.k_theta},
+          {"min_ring", std::int64_t{o.rules.min_ring}},
+          {"max_ring", std::int64_t{o.rules.max_ring}},
+          {"local_radius", std::int64_t{o.local_radius}},
+          {"local_force_tolerance", o.local_fire.force_tolerance},
+          {"reject_stiffness", o.local_fire.k_soft},
+          {"global_every", o.global_relax_every},
+          {"kT_randomise", s.kT_randomise},
+          {"randomise_switches", s.randomise_switches},
+          {"randomise_attempt_limit", s.randomise_attempt_limit},
+          {"kT_final", s.kT_final},
+          {"cooling_stages", std::int64_t{s.cooling_stages}},
+          {"stage_attempts", s.stage_attempts},
+          {"quench_attempts", s.quench_attempts}};
+}
+
+}  // namespace
+
 void add_generate(CLI::App& app) {
-  auto* cmd = app.add_subcommand("generate", "(not yet implemented)");
-  cmd->callback([] { throw InputError("crnfrac generate is not implemented yet"); });
+  auto* cmd = app.add_subcommand("generate",
+                                 "make a 2D WWW continuous random network (bond switching on a honeycomb torus); "
+                                 "writes the gripped strip, or the torus with --periodic-y");
+  auto opt = std::make_shared<GenerateOptions>();
+  cmd->add_option("deck", opt->deck, "TOML input deck (docs/crn.md); defaults without")->check(CLI::ExistingFile);
+  cmd->add_option("--width", opt->width, "atom levels across y (multiple of 4)");
+  cmd->add_option("--length", opt->length, "atoms per level along x");
+  cmd->add_option("--seed", opt->seed, "random seed");
+  cmd->add_option("--min-ring", opt->min_ring, "smallest ring allowed (4-6)");
+  cmd->add_option("--max-ring", opt->max_ring, "largest ring allowed (>= 7)");
+  cmd->add_option("--local-radius", opt->local_radius, "bonds from the switched bond that relax locally");
+  add_model_options(cmd, opt->model);
+  cmd->add_flag("--periodic-y", opt->periodic_y, "write the torus instead of the fracture strip");
+  cmd->add_flag("!--no-elastic", opt->elastic, "skip measuring B, mu, c_R of the torus");
+  cmd->add_option("--checkpoint", opt->checkpoint, "checkpoint file (default: OUTPUT.checkpoint)");
+  cmd->add_option("--checkpoint-seconds", opt->checkpoint_seconds, "wall time between checkpoints")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_flag("--resume", opt->resume, "continue from the checkpoint");
+  cmd->add_option("--progress-seconds", opt->progress_seconds, "wall time between progress lines on stderr")
+      ->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_flag("-q,--quiet", opt->quiet, "no progress lines");
+  cmd->add_option("-o,--output", opt->output, "sample file to write (H5MD)")->required();
+
+  cmd->callback([cmd, opt] {
+    CrnOptions options;
+    Model model;
+    if (!opt->deck.empty()) read_crn_deck(opt->deck, options, model);
+    auto given = [&](const char* name) { return cmd->get_option(name)->count() > 0; };
+    if (given("--width")) options.width = opt->width;
+    if (given("--length")) options.length = opt->length;
+    if (given("--seed")) options.seed = opt->seed;
+    if (given("--min-ring")) options.rules.min_ring = opt->min_ring;
+    if (given("--max-ring")) options.rules.max_ring = opt->max_ring;
+    if (given("--local-radius")) options.local_radius = opt->local_radius;
+    if (given("--a")) model.a = opt->model.a;
+    if (given("--k-r")) model.k_r = opt->model.k_r;
+    if (given("--k-theta")) model.k_theta = opt->model.k_theta;
+    if (given("--break-ratio")) model.break_ratio = opt->model.break_ratio;
+    if (given("--mass")) model.mass = opt->model.mass;
+    validate(options, model);  // on every rank, before any rank starts work
+
+    CrnRun run;
+    run.checkpoint = opt->checkpoint.empty() ? opt->output + ".checkpoint" : opt->checkpoint;
+    run.checkpoint_seconds = opt->checkpoint_seconds;
+    run.resume = opt->resume;
+    run.progress_seconds = opt->progress_seconds;
+    if (!opt->quiet) run.progress = [](const std::string& line) { fmt::print(stderr, "{}\n", line); };
+
+    // Generation is serial on rank 0 (the result cannot depend on the rank count); others wait.
+    std::optional<std::string> error;
+    if (is_root()) {
+      try {
+        CrnResult result = generate_crn(options, model, run);
+        Parameters params = describe(options, model, opt->deck);
+        params.insert(result.figures.begin(), result.figures.end());
+        const RingStatistics quality = ring_statistics(result.torus, model);
+        add_quality(params, quality);
+        if (opt->elastic) {
+          const ElasticConstants c = measure_elastic(result.torus, model);
+          params["B"] = c.B;
+          params["mu"] = c.mu;
+          params["mu_simple"] = c.mu_simple;
+          params["C11"] = c.C11;
+          params["C22"] = c.C22;
+          params["c_l"] = c.c_l;
+          params["c_t"] = c.c_t;
+          params["c_R"] = c.c_R;
+        }
+        Network out = result.torus;
+        params["periodic_y"] = std::int64_t{opt->periodic_y};
+        if (!opt->periodic_y) params["seam_bonds_cut"] = cut_to_strip(out);
+        write_sample(opt->output, out, params);
+        std::remove(run.checkpoint.c_str());
+        fmt::print(stderr, "wrote {}: {} atoms, {} bonds, box {:.6g} x {:.6g}; P5 {:.3f} P6 {:.3f} P7 {:.3f}, "
+                   "rms angle {:.2f} deg, {:.0f} s\n", opt->output, out.atom_count(), out.bond_count(),
+                   out.box.length.x, out.box.length.y, quality.fraction(5), quality.fraction(6), quality.fraction(7),
+                   quality.rms_angle_deviation_deg, std::get<double>(params["seconds"]));
+      } catch (const InputError& e) {
+        error = e.what();
+      }
+    }
+    raise_if_any(MPI_COMM_WORLD, error);
+  });
 }
 
 }  // namespace crnfrac::cli

@@ -1,0 +1,86 @@
+#pragma once
+// The topology of a 3-coordinated network on a torus as a planar map, kept up to date under
+// Stone-Wales bond transpositions (physics.md section 6): neighbours of every atom in
+// counter-clockwise order (the rotation system) and the rings (faces) it defines, with the ring
+// of every half-edge, so that checking and applying a switch costs O(ring size), not O(N).
+#include <array>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "crnfrac/network.hpp"
+
+namespace crnfrac {
+
+struct SwitchRules {
+  int min_ring = 5;   // no ring may shrink below this (>= 4: 3-rings are never allowed)
+  int max_ring = 11;  // no ring may grow above this
+};
+
+// A transposition of bond b-c: bonds a-b and c-d become a-c and b-d, where a (neighbour of b)
+// and d (neighbour of c) lie on opposite sides of b-c (the "trans" pair). `left` says which of
+// the two trans pairs: a is the neighbour after c counter-clockwise around b, or the one before.
+struct Switch {
+  std::int32_t a = -1, b = -1, c = -1, d = -1;
+  bool left = true;
+};
+
+enum class SwitchVerdict { ok, small_ring, large_ring, duplicate_bond, adjacent_far_rings, degenerate };
+
+class SwitchNetwork {
+public:
+  // Throws InputError unless every atom has exactly 3 bonds and the box is periodic in x and y.
+  // The rotation system is read from the geometry (neighbours sorted by bond angle).
+  explicit SwitchNetwork(const Network& torus);
+  // Restores a saved topology (e.g. a checkpoint): neighbours already in counter-clockwise order.
+  SwitchNetwork(Box box, std::vector<Vec2> positions, std::vector<std::array<std::int32_t, 3>> neighbours);
+
+  std::size_t atom_count() const { return position_.size(); }
+  const Box& box() const { return box_; }
+  std::vector<Vec2>& positions() { return position_; }
+  const std::vector<Vec2>& positions() const { return position_; }
+  const std::array<std::int32_t, 3>& neighbours(std::int32_t atom) const { return neighbour_[atom]; }
+  const std::vector<std::array<std::int32_t, 3>>& all_neighbours() const { return neighbour_; }
+  int slot_of(std::int32_t atom, std::int32_t neighbour) const;
+
+  // The network with bonds i < j in atom order, then counter-clockwise order; no grips.
+  Network network() const;
+
+  std::size_t ring_count() const { return ring_.size(); }
+  std::span<const std::int32_t> ring(std::int32_t id) const { return ring_[id]; }
+  // Ring to the left of the half-edge atom -> neighbours(atom)[slot].
+  std::int32_t ring_left_of(std::int32_t atom, int slot) const { return half_edge_ring_[3 * atom + slot]; }
+  // histogram()[n] = number of n-rings.
+  const std::vector<std::int64_t>& histogram() const { return histogram_; }
+  bool rings_adjacent(std::int32_t r1, std::int32_t r2) const;
+
+  // Topological checks of physics.md section 6 for the switch of the bond atom -> neighbours(atom)[slot].
+  SwitchVerdict check(std::int32_t atom, int slot, bool left, const SwitchRules& rules, Switch& out) const;
+  // Applies a switch that passed check(): neighbours and the four changed rings. Positions untouched.
+  void apply(const Switch& s);
+  // Restores the topology from before the last apply(), exactly.
+  void undo();
+
+private:
+  void build_rings();
+  void trace_ring(std::int32_t atom, int slot, std::int32_t id);
+  void count_ring(std::size_t size, int sign);
+
+  Box box_;
+  std::vector<Vec2> position_;
+  std::vector<std::array<std::int32_t, 3>> neighbour_;
+  std::vector<std::vector<std::int32_t>> ring_;  // atoms in traversal order (ring to the left)
+  std::vector<std::int32_t> half_edge_ring_;     // 3 per atom
+  std::vector<std::int64_t> histogram_;
+
+  struct Undo {
+    std::array<std::int32_t, 4> atoms{};
+    std::array<std::array<std::int32_t, 3>, 4> neighbours{};
+    std::array<std::int32_t, 4> ring_ids{};
+    std::array<std::vector<std::int32_t>, 4> rings;
+    std::vector<std::pair<std::int32_t, std::int32_t>> half_edges;  // (index, old ring)
+    bool valid = false;
+  } undo_;
+};
+
+}  // namespace crnfrac

@@ -1,0 +1,108 @@
+#pragma once
+// 2D Wooten-Winer-Weaire continuous random networks: Stone-Wales bond switching on a honeycomb
+// torus with local relaxation, Metropolis acceptance and an annealing schedule (physics.md
+// section 6; docs/crn.md). Serial and deterministic: same options and seed, same network.
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "crnfrac/bond_switch.hpp"
+#include "crnfrac/local_relax.hpp"
+#include "crnfrac/model.hpp"
+#include "crnfrac/network.hpp"
+#include "crnfrac/sample_io.hpp"
+
+namespace crnfrac {
+
+struct CrnSchedule {
+  double kT_randomise = 0.73;      // ~ E_SW for k_r = k_theta = 1, a = 4
+  double randomise_switches = 3.0; // accepted switches per atom at kT_randomise
+  double randomise_attempt_limit = 100.0;  // attempts per atom after which randomisation stops anyway
+  double kT_final = 0.02;          // last cooling temperature
+  int cooling_stages = 20;         // geometric steps from kT_randomise (exclusive) to kT_final
+  double stage_attempts = 0.5;     // attempted switches per atom per cooling stage
+  double quench_attempts = 0.5;    // attempted switches per atom at T = 0
+};
+
+struct CrnOptions {
+  int width = 162;   // atom levels across y of the starting honeycomb (zigzag, multiple of 4)
+  int length = 272;  // atoms per level along x
+  std::uint64_t seed = 1;
+  SwitchRules rules;
+  int local_radius = 5;           // free atoms: within this many bonds of the switched bond
+  FireOptions local_fire{.force_tolerance = 1e-3, .max_steps = 2000};
+  double global_relax_every = 0.1;  // accepted switches per atom between fixed-box global relaxations
+  FireOptions global_fire{.force_tolerance = 1e-5, .max_steps = 20000};
+  double final_force_tolerance = 1e-8;  // closing relaxation with the box, to zero stress
+  CrnSchedule schedule;
+};
+
+// Throws InputError naming the option for sizes, rules or schedules that cannot run.
+void validate(const CrnOptions& options, const Model& model);
+
+struct CrnRun {
+  std::string checkpoint;            // file for periodic checkpoints; empty: none
+  double checkpoint_seconds = 300.0; // wall time between checkpoints
+  bool resume = false;               // continue from `checkpoint`
+  double progress_seconds = 10.0;    // wall time between progress lines
+  std::function<void(const std::string&)> progress;  // receives progress lines; may be empty
+};
+
+struct CrnResult {
+  Network torus;         // relaxed with its box at zero stress
+  Parameters figures;    // schedule, counters and timings, for /parameters
+};
+
+// Runs the whole schedule: randomisation, cooling, T = 0 quench and the final relaxation.
+CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnRun& run = {});
+
+// One Monte Carlo attempt at temperature kT on `net` with the switch of bond
+// atom -> neighbours(atom)[slot] and uniform variate u in (0, 1]; for tests and the generator.
+struct SwitchAttempt {
+  SwitchVerdict verdict = SwitchVerdict::ok;
+  bool relaxed = false;      // passed the topology checks and was relaxed
+  bool accepted = false;
+  bool gave_up = false;      // early rejection during relaxation
+  bool crossing = false;     // rejected as non-planar after relaxing
+  double delta_energy = 0.0; // relaxed local energy change (when relaxed and not given up)
+  int steps = 0;
+};
+
+class SwitchMonteCarlo {
+public:
+  SwitchMonteCarlo(SwitchNetwork& net, const Model& model, const CrnOptions& options);
+  SwitchAttempt attempt(std::int32_t atom, int slot, bool left, double kT, double u);
+  // FIRE on every atom at fixed box; returns the total energy.
+  double relax_globally();
+  double energy();  // total energy of the current network
+
+private:
+  void collect_free(std::int32_t b, std::int32_t c);
+  void collect_terms(LocalTerms& terms);
+  std::int32_t local_id(LocalTerms& terms, std::int32_t atom);
+  bool planar(const LocalTerms& terms, std::span<const Vec2> x) const;
+
+  SwitchNetwork& net_;
+  Model model_;
+  CrnOptions options_;
+  std::vector<std::int32_t> local_of_;  // global -> local id scratch, -1 outside the region
+  std::vector<std::int32_t> free_;
+  LocalTerms before_, after_;
+  std::vector<Vec2> x_before_, x_after_;
+};
+
+// The fracture strip from a torus: removes the bonds crossing the horizontal line where the
+// fewest bonds cross, shifts that line to the bottom (y from 0 up, contiguous), and marks the
+// atoms that lost a bond there as Grip::bottom or Grip::top. Returns the number of bonds cut.
+std::int64_t cut_to_strip(Network& net);
+
+}  // namespace crnfrac
+
+namespace crnfrac {
+
+// Reads a TOML deck (sections lattice, run, switch, relax, schedule, model; docs/crn.md) over
+// `options` and `model`. Unknown sections or keys and wrongly typed values throw InputError
+// naming the file and listing the allowed keys.
+void read_crn_deck(const std::string& path, CrnOptions& options, Model& model);
+
+}  // namespace crnfrac

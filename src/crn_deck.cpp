@@ -1,0 +1,86 @@
+#include <fmt/format.h>
+
+#include <functional>
+#include <map>
+#include <toml++/toml.h>
+
+#include "crnfrac/crn.hpp"
+#include "crnfrac/error.hpp"
+
+namespace crnfrac {
+
+namespace {
+
+using Setter = std::function<void(const toml::node&, const std::string&)>;
+
+Setter real(double& target) {
+  return [&target](const toml::node& node, const std::string& where) {
+    if (auto v = node.value<double>()) { target = *v; return; }
+    throw InputError(fmt::format("{}: must be a number", where));
+  };
+}
+
+template <typename Int>
+Setter integer(Int& target) {
+  return [&target](const toml::node& node, const std::string& where) {
+    if (!node.is_integer()) throw InputError(fmt::format("{}: must be an integer", where));
+    const std::int64_t v = *node.value<std::int64_t>();
+    if (v < 0) throw InputError(fmt::format("{}: must be >= 0", where));
+    target = static_cast<Int>(v);
+  };
+}
+
+}  // namespace
+
+void read_crn_deck(const std::string& path, CrnOptions& o, Model& m) {
+  CrnSchedule& s = o.schedule;
+  const std::map<std::string, std::map<std::string, Setter>> keys{
+      {"lattice", {{"width", integer(o.width)}, {"length", integer(o.length)}}},
+      {"run", {{"seed", integer(o.seed)}}},
+      {"switch", {{"min_ring", integer(o.rules.min_ring)}, {"max_ring", integer(o.rules.max_ring)}}},
+      {"relax",
+       {{"local_radius", integer(o.local_radius)},
+        {"local_force_tolerance", real(o.local_fire.force_tolerance)},
+        {"local_max_steps", integer(o.local_fire.max_steps)},
+        {"reject_stiffness", real(o.local_fire.k_soft)},
+        {"global_every", real(o.global_relax_every)},
+        {"global_force_tolerance", real(o.global_fire.force_tolerance)},
+        {"global_max_steps", integer(o.global_fire.max_steps)},
+        {"final_force_tolerance", real(o.final_force_tolerance)}}},
+      {"schedule",
+       {{"kT_randomise", real(s.kT_randomise)},
+        {"randomise_switches", real(s.randomise_switches)},
+        {"randomise_attempt_limit", real(s.randomise_attempt_limit)},
+        {"kT_final", real(s.kT_final)},
+        {"cooling_stages", integer(s.cooling_stages)},
+        {"stage_attempts", real(s.stage_attempts)},
+        {"quench_attempts", real(s.quench_attempts)}}},
+      {"model", {{"a", real(m.a)}, {"k_r", real(m.k_r)}, {"k_theta", real(m.k_theta)}}},
+  };
+  auto allowed = [&] {
+    std::string list;
+    for (const auto& [section, entries] : keys)
+      for (const auto& entry : entries) list += fmt::format("{}{}.{}", list.empty() ? "" : ", ", section, entry.first);
+    return list;
+  };
+  toml::table deck;
+  try {
+    deck = toml::parse_file(path);
+  } catch (const toml::parse_error& e) {
+    throw InputError(fmt::format("{}:{}: {}", path, e.source().begin.line, e.description()));
+  }
+  for (const auto& [section, node] : deck) {
+    const auto known = keys.find(std::string(section.str()));
+    if (known == keys.end() || !node.is_table())
+      throw InputError(fmt::format("{}: unknown section '{}' (allowed keys: {})", path, section.str(), allowed()));
+    for (const auto& [key, value] : *node.as_table()) {
+      const auto setter = known->second.find(std::string(key.str()));
+      const std::string where = fmt::format("{}: {}.{}", path, section.str(), key.str());
+      if (setter == known->second.end())
+        throw InputError(fmt::format("{}: unknown key '{}.{}' (allowed keys: {})", path, section.str(), key.str(), allowed()));
+      setter->second(value, where);
+    }
+  }
+}
+
+}  // namespace crnfrac
