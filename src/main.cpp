@@ -11,7 +11,6 @@
 #include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
 #include "crnfrac/resistance.hpp"
-#include "crnfrac/resistance.hpp"
 #include "crnfrac/version.hpp"
 
 int main(int argc, char** argv) {
@@ -32,7 +31,6 @@ int main(int argc, char** argv) {
   crnfrac::cli::add_fracture(app);
   crnfrac::cli::add_bench(app);
   crnfrac::cli::add_resistance(app);
-  crnfrac::cli::add_resistance(app);
 
   int status = 0;
   try {
@@ -50,7 +48,6 @@ int main(int argc, char** argv) {
     fmt::print(stderr, "crnfrac: internal error on rank {}: {}\n", crnfrac::mpi_rank(), e.what());
     MPI_Abort(MPI_COMM_WORLD, 1);
   }
-  crnfrac::petsc_finalize();  // no-op unless a subcommand started PETSc
   crnfrac::petsc_finalize();  // no-op unless a subcommand started PETSc
   MPI_Finalize();
   return status;
