@@ -19,6 +19,10 @@ void add_model_options(CLI::App* cmd, Model& model);
 // An input file option that must name an existing file (checked by CLI11, one-line error).
 CLI::Option* add_input_file(CLI::App* cmd, std::string& path, const std::string& what);
 
+// Accepts numbers > 0 and says so when it rejects one (CLI11's PositiveNumber prints the whole
+// range of double instead).
+extern const CLI::Validator positive;
+
 // Prints on rank 0 only.
 template <typename... Args>
 void say(fmt::format_string<Args...> format, Args&&... args) {

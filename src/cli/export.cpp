@@ -14,7 +14,7 @@ void add_export(CLI::App& app) {
   auto opt = std::make_shared<Options>();
   add_input_file(cmd, opt->input, "sample file (H5MD)");
   cmd->add_option("-o,--output", opt->output, "LAMMPS data file to write")->required();
-  cmd->add_option("--mass", opt->mass, "atom mass written to Masses")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--mass", opt->mass, "atom mass written to Masses")->capture_default_str()->check(positive);
   cmd->callback([opt] {
     const Sample sample = read_sample(opt->input);
     if (is_root()) write_lammps_data(opt->output, sample.network, opt->mass);

@@ -13,12 +13,12 @@ void add_lattice(CLI::App& app) {
     std::string output;
   };
   auto opt = std::make_shared<Options>();
-  cmd->add_option("--width", opt->spec.width, "atom levels across y")->capture_default_str()->check(CLI::PositiveNumber);
-  cmd->add_option("--length", opt->spec.length, "atoms per level along x")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--width", opt->spec.width, "atom levels across y")->capture_default_str()->check(positive);
+  cmd->add_option("--length", opt->spec.length, "atoms per level along x")->capture_default_str()->check(positive);
   cmd->add_option("--orientation", opt->orientation, "hexagon edge along x")
       ->capture_default_str()->check(CLI::IsMember({"zigzag", "armchair"}));
   cmd->add_flag("--periodic-y", opt->spec.periodic_y, "make a torus instead of a gripped strip");
-  cmd->add_option("--a", opt->spec.a, "bond length a")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--a", opt->spec.a, "bond length a")->capture_default_str()->check(positive);
   cmd->add_option("-o,--output", opt->output, "sample file to write (H5MD)")->required();
   cmd->callback([opt] {
     opt->spec.orientation = opt->orientation == "zigzag" ? Orientation::zigzag : Orientation::armchair;
