@@ -73,9 +73,7 @@ StripPartition partition_strips(const Network& net, int parts, MPI_Comm comm, do
   const std::size_t n = net.atom_count();
   out.owner.assign(n, 0);
   std::optional<std::string> error;
-  if (!net.box.periodic[0])
-    error = "decomposition: strips along x need a sample periodic in x";
-  else if (static_cast<std::size_t>(parts) * 16 > n)
+  if (static_cast<std::size_t>(parts) * 16 > n)
     error = fmt::format("decomposition: {} ranks for {} atoms: at most {} strips", parts, n, n / 16);
   raise_if_any(comm, error);
 

@@ -63,7 +63,7 @@ Dynamics::Dynamics(const Network& net, const std::vector<Angle>& angles, const S
   for (std::size_t b = 0; b < bond_mid_x_.size(); ++b) {
     const Bond& bond = net.bonds[domain_.global_bond[b]];
     const Vec2 d = net.box.minimum_image(net.position[bond[1]] - net.position[bond[0]]);
-    bond_mid_x_[b] = wrap(net.position[bond[0]].x + 0.5 * d.x, box_x_);
+    bond_mid_x_[b] = params.tip_origin + wrap(net.position[bond[0]].x + 0.5 * d.x - params.tip_origin, box_x_);
   }
   std::array<double*, 4> fields{state_.x.data(), state_.y.data(), state_.vx.data(), state_.vy.data()};
   halo_.exchange(fields);  // ghosts of frozen atoms get their zeroed velocities
@@ -136,7 +136,7 @@ Observables Dynamics::observe() {
   o.broken_bonds = std::llround(global[4]);
   o.momentum_x = global[5];
   o.momentum_y = global[6];
-  double tip = 0.0;
+  double tip = 0.0;  // (tip_origin may be negative: then an empty crack reads 0 too)
   for (std::size_t b = 0; b < bond_mid_x_.size(); ++b)
     if (kernel_.counted_bond(b) && kernel_.broken(b)) tip = std::max(tip, bond_mid_x_[b]);
   MPI_Allreduce(&tip, &o.tip_x, 1, MPI_DOUBLE, MPI_MAX, comm_);
@@ -267,6 +267,19 @@ std::vector<std::uint8_t> seed_crack(const Network& net, double crack_length) {
     if (y_lo < mid && y_hi > mid && wrap(p0.x + 0.5 * d.x, net.box.length.x) < crack_length) broken[b] = 1;
   }
   return broken;
+}
+
+Network open_ends(const Network& periodic) {
+  Network net = periodic;
+  const double lx = net.box.length.x;
+  for (auto& p : net.position) p.x = wrap(p.x, lx);
+  net.bonds.clear();
+  for (std::size_t b = 0; b < periodic.bond_count(); ++b) {
+    const Bond& bond = periodic.bonds[b];
+    if (std::abs(net.position[bond[1]].x - net.position[bond[0]].x) < 0.5 * lx) net.bonds.push_back(bond);
+  }
+  net.box.periodic[0] = false;
+  return net;
 }
 
 std::vector<std::uint8_t> grip_mask(const Network& net) {

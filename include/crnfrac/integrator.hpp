@@ -18,6 +18,7 @@ namespace crnfrac {
 struct DynamicsParams {
   KernelParams kernel;
   double dt = 0.02;
+  double tip_origin = 0.0;  // broken-bond x is wrapped into [tip_origin, tip_origin + Lx) for the tip
 };
 
 struct Observables {
@@ -26,7 +27,7 @@ struct Observables {
   double kinetic = 0.0, potential = 0.0, dissipated = 0.0, removed_at_breaks = 0.0;
   double total() const { return kinetic + potential + dissipated + removed_at_breaks; }
   std::int64_t broken_bonds = 0;
-  double tip_x = 0.0;  // largest wrapped x of a broken bond's midpoint (0 if none)
+  double tip_x = 0.0;  // largest x of a broken bond's reference midpoint (wrapped from tip_origin; 0 if none)
   double momentum_x = 0.0, momentum_y = 0.0;
 };
 
@@ -93,6 +94,9 @@ std::pair<double, double> grip_levels(const Network& net, const std::string& sou
 // Bonds crossing y_mid whose reference midpoint x (wrapped) is below crack_length.
 std::vector<std::uint8_t> seed_crack(const Network& net, double crack_length);
 std::vector<std::uint8_t> grip_mask(const Network& net);
+// The strip with free left and right ends: drops the bonds that close the periodic x boundary
+// and makes x non-periodic (positions are wrapped into [0, Lx) first).
+Network open_ends(const Network& periodic);
 // Largest bond length / eps over intact bonds (1 or more: something would break).
 double max_stretch(const Network& net, const Model& model, std::span<const std::uint8_t> broken = {});
 

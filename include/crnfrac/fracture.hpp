@@ -1,0 +1,65 @@
+#pragma once
+// The fracture run (physics.md section 1, docs/fracture.md): a TOML deck of flat keys, each
+// overridable with --set key=value; loading (affine strain, seed crack, static relaxation with
+// breaking off); the MD loop with observables, snapshots, checkpoints, progress and a timing table.
+#include <mpi.h>
+
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "crnfrac/elastic.hpp"
+#include "crnfrac/integrator.hpp"
+#include "crnfrac/sample_io.hpp"
+
+namespace crnfrac {
+
+struct FractureConfig {
+  std::string sample;                 // strip sample file (H5MD) with grip rows
+  std::optional<double> delta;        // total grip displacement Delta (length)
+  std::optional<double> delta_ratio;  // or Delta / Delta_G
+  Model model;                        // k_theta, k_r, a, break_ratio, mass
+  double eta = 1.5;                   // Kelvin viscosity (time)
+  bool damp_angles = false;
+  double dt = 0.02;
+  std::int64_t steps = 100000;
+  double crack_length = -1.0;         // seed crack from x = 0; < 0: the grip separation W
+  bool breaking = true;
+  bool periodic_x = false;            // keep the sample's periodic x; default: free left and right ends
+  bool relax = true;                  // static relaxation (breaking off) before the run
+  double relax_tolerance = 1e-6;
+  std::int64_t relax_steps = 100000;
+  double stop_margin = -1.0;          // stop when the tip is this close to the right end; < 0: W/4
+  std::int64_t observe_every = 100;
+  std::int64_t snapshot_every = 1000;
+  std::int64_t checkpoint_every = 10000;  // 0: none
+  std::int64_t progress_every = 1000;     // 0: quiet
+  bool force_dt = false;              // run even if dt exceeds the stability estimate (warn only)
+};
+
+// Every key a deck may hold, in documentation order.
+const std::vector<std::string>& fracture_keys();
+// Reads `deck_path` (may be empty), then applies "key=value" overrides (TOML values; bare words
+// are strings). InputError naming the key (and listing the allowed ones) on any problem.
+FractureConfig read_fracture_config(const std::string& deck_path, const std::vector<std::string>& overrides);
+Parameters to_parameters(const FractureConfig& c);
+
+struct FractureResult {
+  Observables final;
+  std::int64_t steps_run = 0;       // steps done by this invocation
+  double seconds = 0.0;             // wall time of the MD loop
+  double atom_steps_per_s = 0.0;
+  double delta = 0.0, delta_G = 0.0, c_R = 0.0;
+  GlobalState state;                // final state (global order)
+  bool tip_reached_end = false;
+};
+
+// Collective over `comm`. `sample` was read from config.sample; `moduli` (B, mu, density) give
+// c_R and the continuum Delta_G (absent: neither is known, so delta_ratio is refused). `output` is
+// the run file; `restart` continues from its checkpoints.
+FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
+                            const std::optional<ElasticConstants>& moduli, const std::string& output, bool restart,
+                            MPI_Comm comm);
+
+}  // namespace crnfrac

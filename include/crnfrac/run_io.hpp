@@ -1,0 +1,71 @@
+#pragma once
+// Output of a fracture run: one H5MD 1.1 run file written collectively with parallel HDF5 (MPI-IO
+// driver, collective transfers; every rank writes the rows of the atoms it owns and the bonds it
+// counts), an XDMF companion for ParaView, and the restart checkpoints. The run file lives under
+// <path>.partial until the run ends, so a killed run never leaves a complete-looking file.
+#include <hdf5.h>
+#include <mpi.h>
+
+#include <string>
+#include <vector>
+
+#include "crnfrac/integrator.hpp"
+#include "crnfrac/sample_io.hpp"
+
+namespace crnfrac {
+
+// The observables sampled during the run, the same on every rank.
+struct ObservableSeries {
+  std::vector<std::int64_t> step, broken_bonds;
+  std::vector<double> time, kinetic, potential, dissipated, removed_at_breaks, total, tip_x;
+  void add(const Observables& o);
+  std::size_t size() const { return step.size(); }
+  void truncate(std::size_t n);
+};
+
+class RunFile {
+public:
+  // Collective. Creates <path>.partial, or (restart) reopens it (or a finished <path>) and drops
+  // frames past `frames`. Throws InputError if it cannot.
+  RunFile(const std::string& path, MPI_Comm comm, const Network& net, const Parameters& parameters, bool restart,
+          hsize_t frames);
+  ~RunFile();
+  RunFile(const RunFile&) = delete;
+  RunFile& operator=(const RunFile&) = delete;
+
+  void write_frame(const Dynamics& dynamics);  // collective: positions, broken flags, intact bonds
+  void flush();                                // collective: make the frames so far durable
+  hsize_t frames() const { return frames_; }
+  std::int64_t last_frame_step() const { return frame_step_.empty() ? -1 : frame_step_.back(); }
+  // Collective: writes the observables, closes, renames to `path`; rank 0 writes <stem>.xmf.
+  void finish(const ObservableSeries& series);
+  static std::string partial_name(const std::string& path) { return path + ".partial"; }
+
+private:
+  std::string path_;
+  MPI_Comm comm_;
+  hid_t file_ = H5I_INVALID_HID;
+  std::vector<Bond> bonds_;
+  std::size_t atoms_ = 0;
+  hsize_t frames_ = 0;
+  std::vector<std::int64_t> frame_step_;
+  std::vector<double> frame_time_;
+};
+
+// Everything a restart needs. Written by rank 0 (serial HDF5, atomically) to one of two files
+// that alternate; read on every rank.
+struct Checkpoint {
+  GlobalState state;
+  std::vector<Vec2> reference;  // the t = 0 positions (periodic images, crack-tip reference)
+  ObservableSeries series;
+  hsize_t frames = 0;           // run-file frames written up to this step
+  std::string fingerprint;      // the physics of the run; a restart must match it
+};
+
+std::string checkpoint_name(const std::string& run_path, int which);  // which = 0, 1
+void write_checkpoint(const std::string& path, const Checkpoint& c);
+Checkpoint read_checkpoint(const std::string& path);
+// The newer readable one of the two checkpoints of `run_path`; InputError if neither is.
+Checkpoint read_latest_checkpoint(const std::string& run_path);
+
+}  // namespace crnfrac
