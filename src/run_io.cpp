@@ -186,6 +186,8 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
     MPI_Allreduce(MPI_IN_PLACE, &bad, 1, MPI_INT, MPI_MAX, comm);
     if (bad) throw InputError(fmt::format("{}: cannot reopen the interrupted run file for --restart", partial));
     frames_ = frames;
+    // A finished run being continued: its observables are rewritten from the checkpoint's series.
+    if (h5::exists(file_, "/observables")) check(H5Ldelete(file_, "/observables", H5P_DEFAULT), "drop old observables");
     auto steps = h5::read_integers(file_, std::string(kPosition) + "/step", partial);
     auto times = h5::read_doubles(file_, std::string(kPosition) + "/time", partial);
     if (steps.size() < frames)

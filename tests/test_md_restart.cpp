@@ -1,0 +1,66 @@
+// Restart equality: a fracture run interrupted at a checkpoint and continued with --restart ends
+// in bitwise the same state (positions, velocities, broken bonds) as the uninterrupted run, and
+// the run file holds every frame once.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <filesystem>
+
+#include "crnfrac/fracture.hpp"
+#include "crnfrac/h5.hpp"
+#include "crnfrac/parallel.hpp"
+#include "engine_test_support.hpp"
+
+namespace crnfrac {
+namespace {
+
+FractureConfig config(std::int64_t steps) {
+  FractureConfig c;
+  c.sample = "in-memory honeycomb";
+  c.delta_ratio = 3.0;
+  c.steps = steps;
+  c.dt = 0.03;
+  c.observe_every = 50;
+  c.snapshot_every = 100;
+  c.checkpoint_every = 200;
+  c.progress_every = 0;
+  return c;
+}
+
+TEST(MdRestart, ContinuedRunIsBitwiseTheUninterruptedOne) {
+  Sample sample;
+  sample.network = testing::honeycomb(22, 24, false);
+  const auto moduli = honeycomb_elastic(Model{});
+  const FractureResult whole = run_fracture(config(700), sample, moduli, "whole.h5", false, MPI_COMM_WORLD);
+  // "Killed" after step 500: the last checkpoint is at step 400.
+  run_fracture(config(500), sample, moduli, "part.h5", false, MPI_COMM_WORLD);
+  const FractureResult resumed = run_fracture(config(700), sample, moduli, "part.h5", true, MPI_COMM_WORLD);
+  EXPECT_EQ(resumed.steps_run, 300);
+
+  std::int64_t seeded = 0, broken = 0;
+  for (auto b : whole.state.broken) broken += b;
+  const auto [bottom, top] = grip_levels(sample.network, "strip");
+  for (auto b : seed_crack(open_ends(sample.network), top - bottom)) seeded += b;  // default crack_length W
+  EXPECT_GT(broken, seeded + 3) << "the crack should run in this test";
+  ASSERT_EQ(whole.state.position.size(), resumed.state.position.size());
+  EXPECT_EQ(0, std::memcmp(whole.state.position.data(), resumed.state.position.data(), whole.state.position.size() * sizeof(Vec2)));
+  EXPECT_EQ(0, std::memcmp(whole.state.velocity.data(), resumed.state.velocity.data(), whole.state.velocity.size() * sizeof(Vec2)));
+  EXPECT_EQ(whole.state.broken, resumed.state.broken);
+  EXPECT_EQ(whole.final.broken_bonds, resumed.final.broken_bonds);
+
+  MPI_Barrier(MPI_COMM_WORLD);
+  if (is_root()) {
+    h5::Handle a = h5::open_file("whole.h5"), b = h5::open_file("part.h5");
+    const auto steps_a = h5::read_integers(a, "/particles/network/position/step", "whole.h5");
+    const auto steps_b = h5::read_integers(b, "/particles/network/position/step", "part.h5");
+    EXPECT_EQ(steps_a, steps_b);
+    EXPECT_EQ(h5::read_doubles(a, "/particles/network/position/value", "whole.h5"),
+              h5::read_doubles(b, "/particles/network/position/value", "part.h5"));
+    EXPECT_EQ(h5::read_integers(a, "/observables/broken_bonds/step", "whole.h5"),
+              h5::read_integers(b, "/observables/broken_bonds/step", "part.h5"));
+    EXPECT_FALSE(std::filesystem::exists("part.h5.partial"));
+  }
+}
+
+}  // namespace
+}  // namespace crnfrac
