@@ -58,10 +58,8 @@ Stress relaxed_stress(const Network& reference, const std::vector<Angle>& angles
   const RelaxResult r = relax(net, angles, model, {});
   if (!r.converged)
     throw std::runtime_error(fmt::format("elastic: relaxation at fixed strain did not converge (max force {:g})", r.max_force));
-  std::vector<Vec2> unused;
-  const Virial w = evaluate(net, angles, model, unused).virial;
   const double area = net.box.area();
-  return {-w.xx / area, -w.yy / area, -0.5 * (w.xy + w.yx) / area};
+  return {-r.virial.xx / area, -r.virial.yy / area, -0.5 * (r.virial.xy + r.virial.yx) / area};
 }
 
 }  // namespace

@@ -29,12 +29,6 @@ constexpr double kAlphaStart = 0.1, kAlphaShrink = 0.99;
 
 enum BoxDof { kStrainXX, kStrainYY, kShear };
 
-struct State {
-  std::vector<Vec2> force;
-  std::array<double, 3> box_force{};
-  ForceResult result;
-};
-
 }  // namespace
 
 RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& model, const RelaxOptions& options) {
@@ -49,22 +43,23 @@ RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& m
                                      options.relax_box && net.box.periodic[1], options.relax_shear};
   auto is_frozen = [&](std::size_t i) { return !options.frozen.empty() && options.frozen[i] != 0; };
 
-  State s;
-  s.force.resize(n);
+  std::vector<Vec2> force(n);
+  std::array<double, 3> box_force{};
+  ForceResult current;
   double max_force = 0.0;
   auto compute = [&] {
-    s.result = evaluate(net, angles, model, s.force, options.broken);
+    current = evaluate(net, angles, model, force, options.broken);
     max_force = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
-      if (is_frozen(i)) s.force[i] = {};
-      max_force = std::max(max_force, norm(s.force[i]));
+      if (is_frozen(i)) force[i] = {};
+      max_force = std::max(max_force, norm(force[i]));
     }
     const double scale = 1.0 / std::sqrt(net.box.area());
-    const Virial& w = s.result.virial;
+    const Virial& w = current.virial;
     const std::array<double, 3> generalised{w.xx, w.yy, 0.5 * (w.xy + w.yx)};
     for (int k = 0; k < 3; ++k) {
-      s.box_force[k] = box_free[k] ? generalised[k] * scale : 0.0;
-      max_force = std::max(max_force, std::abs(s.box_force[k]));
+      box_force[k] = box_free[k] ? generalised[k] * scale : 0.0;
+      max_force = std::max(max_force, std::abs(box_force[k]));
     }
   };
 
@@ -82,8 +77,8 @@ RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& m
   RelaxResult out;
   for (out.steps = 0; out.steps < options.max_steps && max_force >= options.force_tolerance; ++out.steps) {
     double power = 0.0;
-    for (std::size_t i = 0; i < n; ++i) power += dot(s.force[i], vel[i]);
-    for (int k = 0; k < 3; ++k) power += s.box_force[k] * box_vel[k];
+    for (std::size_t i = 0; i < n; ++i) power += dot(force[i], vel[i]);
+    for (int k = 0; k < 3; ++k) power += box_force[k] * box_vel[k];
     if (power > 0.0) {
       if (++positive_steps > kMinSteps) {
         dt = std::min(dt * kGrow, dt_max);
@@ -104,19 +99,19 @@ RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& m
     // Semi-implicit Euler velocity update, then FIRE's mixing toward the force direction.
     double v2 = 0.0, f2 = 0.0;
     for (std::size_t i = 0; i < n; ++i) {
-      vel[i] += (dt / model.mass) * s.force[i];
+      vel[i] += (dt / model.mass) * force[i];
       v2 += dot(vel[i], vel[i]);
-      f2 += dot(s.force[i], s.force[i]);
+      f2 += dot(force[i], force[i]);
     }
     for (int k = 0; k < 3; ++k) {
-      box_vel[k] += (dt / model.mass) * s.box_force[k];
+      box_vel[k] += (dt / model.mass) * box_force[k];
       v2 += box_vel[k] * box_vel[k];
-      f2 += s.box_force[k] * s.box_force[k];
+      f2 += box_force[k] * box_force[k];
     }
     if (f2 > 0.0) {
       const double mix = alpha * std::sqrt(v2 / f2);
-      for (std::size_t i = 0; i < n; ++i) vel[i] = (1.0 - alpha) * vel[i] + mix * s.force[i];
-      for (int k = 0; k < 3; ++k) box_vel[k] = (1.0 - alpha) * box_vel[k] + mix * s.box_force[k];
+      for (std::size_t i = 0; i < n; ++i) vel[i] = (1.0 - alpha) * vel[i] + mix * force[i];
+      for (int k = 0; k < 3; ++k) box_vel[k] = (1.0 - alpha) * box_vel[k] + mix * box_force[k];
     }
 
     double fastest = 0.0;
@@ -132,7 +127,8 @@ RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& m
   }
   out.max_force = max_force;
   out.converged = max_force < options.force_tolerance;
-  out.energy = s.result.energy;
+  out.energy = current.energy;
+  out.virial = current.virial;
   return out;
 }
 

@@ -71,13 +71,11 @@ TEST(Relax, FrozenAtomsStayAndBrokenBondsCarryNoForce) {
   const std::vector<Angle> angles = derive_angles(net);
   const RelaxResult r = relax(net, angles, Model{}, options);
   ASSERT_TRUE(r.converged);
-  for (std::size_t i = 0; i < net.atom_count(); ++i) {
-    if (frozen[i]) EXPECT_EQ(net.position[i], start.position[i]);
-  }
+  for (std::size_t i = 0; i < net.atom_count(); ++i)
+    if (frozen[i]) { EXPECT_EQ(net.position[i], start.position[i]); }
   std::vector<Vec2> forces(net.atom_count());
   evaluate(net, angles, Model{}, forces, broken);
-  for (std::size_t i = 0; i < net.atom_count(); ++i) {
-    if (!frozen[i]) EXPECT_LT(norm(forces[i]), 1e-10);
-  }
+  for (std::size_t i = 0; i < net.atom_count(); ++i)
+    if (!frozen[i]) { EXPECT_LT(norm(forces[i]), 1e-10); }
   EXPECT_GT(r.energy.total(), Model{}.broken_bond_energy());  // the plateau plus the stretch
 }

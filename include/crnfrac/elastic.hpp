@@ -24,8 +24,10 @@ void complete_wave_speeds(ElasticConstants& c);
 // Closed forms for the perfect honeycomb of the model.
 ElasticConstants honeycomb_elastic(const Model& model);
 
-// Relaxes `net` (periodic in x and y) and measures by +-strain central differences of the
-// relaxed stress. Throws InputError if the box is not periodic in both axes.
+// Relaxes a copy of `net` (periodic in x and y) with box and tilt to zero stress, then takes
+// central differences of the relaxed stress under +-strain isotropic, pure-shear, simple-shear
+// and uniaxial deformations (docs/statics.md). c_t uses the pure-shear mu. Throws InputError
+// if the box is not periodic in both axes or strain is outside (0, 0.1).
 ElasticConstants measure_elastic(const Network& net, const Model& model, double strain = 1e-4);
 
 }  // namespace crnfrac

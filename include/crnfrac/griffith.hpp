@@ -22,6 +22,9 @@ struct Griffith {
 double cut_density(const Network& strip);
 
 // `moduli` supplies B + mu for the continuum value (honeycomb_elastic or a measured torus).
+// C_discrete is the second difference of the relaxed strip energy (grips held, interior free)
+// at total grip displacements 0 and +-1e-3 W. Throws InputError unless the strip is periodic
+// in x, free in y, with bottom and top grips.
 Griffith compute_griffith(const Network& strip, const Model& model, const ElasticConstants& moduli);
 
 }  // namespace crnfrac

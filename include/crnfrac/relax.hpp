@@ -25,7 +25,8 @@ struct RelaxResult {
   int steps = 0;  // force evaluations after the first
   double max_force = 0.0;
   bool converged = false;
-  Energy energy;
+  Energy energy;  // of the final state
+  Virial virial;  // of the final state: stress = -virial / area
 };
 
 // Relaxes `net` in place. The box moves only with relax_box / relax_shear; frozen atoms then
