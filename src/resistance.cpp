@@ -9,10 +9,12 @@
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <optional>
 #include <stdexcept>
 
 #include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/rings.hpp"
 
 namespace crnfrac {
 
@@ -114,26 +116,97 @@ ResistorGrid grid_covering(std::span<const Vec2> points, double spacing) {
   return grid;
 }
 
-std::vector<Segment> crack_segments(const Network& reference, std::span<const std::int32_t> broken, CutRule rule) {
-  const double half_dual = 0.5 * std::sqrt(3.0);
+namespace {
+
+Segment perpendicular_bisector(Vec2 start, Vec2 d) {
+  const double half = 0.5 * std::sqrt(3.0);
+  const Vec2 mid = start + 0.5 * d, n{-half * d.y, half * d.x};
+  return {mid - n, mid + n};
+}
+
+// Vertex mean of each ring walked with minimum-image steps; only rings that close up with positive
+// area are real rings (the outer face of a strip runs clockwise, or around the periodic x axis).
+std::vector<std::optional<Vec2>> ring_centroids(const Network& net, const Rings& rings) {
+  std::vector<std::optional<Vec2>> centroid(rings.atoms.size());
+  for (std::size_t r = 0; r < rings.atoms.size(); ++r) {
+    const auto& ring = rings.atoms[r];
+    Vec2 p = net.position[ring[0]], sum{0.0, 0.0};
+    double area2 = 0.0, perimeter = 0.0;
+    for (std::size_t k = 0; k < ring.size(); ++k) {
+      const Vec2 step = net.box.minimum_image(net.position[ring[(k + 1) % ring.size()]] - net.position[ring[k]]);
+      sum += p;
+      area2 += cross(p, p + step);
+      perimeter += norm(step);
+      p += step;
+    }
+    if (norm(p - net.position[ring[0]]) <= 1e-9 * perimeter && area2 > 0.0)
+      centroid[r] = (1.0 / static_cast<double>(ring.size())) * sum;
+  }
+  return centroid;
+}
+
+std::vector<Segment> ring_dual_edges(const Network& net) {
+  const Rings rings = find_rings(net);
+  const std::vector<std::optional<Vec2>> centroid = ring_centroids(net, rings);
+  const Adjacency adj = build_adjacency(net);
+  // side[b][0]: the ring walking bond b from its first atom to its second; side[b][1]: the other way.
+  std::vector<std::array<std::int32_t, 2>> side(net.bond_count(), {-1, -1});
+  for (std::size_t r = 0; r < rings.atoms.size(); ++r) {
+    const auto& ring = rings.atoms[r];
+    for (std::size_t k = 0; k < ring.size(); ++k) {
+      const std::int32_t u = ring[k], v = ring[(k + 1) % ring.size()];
+      for (std::int32_t e = adj.offset[u]; e < adj.offset[u + 1]; ++e)
+        if (adj.neighbour[e] == v) side[adj.bond[e]][net.bonds[adj.bond[e]][0] == u ? 0 : 1] = static_cast<std::int32_t>(r);
+    }
+  }
+  std::vector<Segment> edges(net.bond_count());
+  for (std::size_t b = 0; b < net.bond_count(); ++b) {
+    const Vec2 start = net.position[net.bonds[b][0]], d = net.bond_vector(b), mid = start + 0.5 * d;
+    std::vector<Vec2> ends;
+    for (std::int32_t r : side[b])
+      if (r >= 0 && centroid[r]) ends.push_back(mid + net.box.minimum_image(*centroid[r] - mid));
+    if (ends.size() == 2 && !(ends[0] == ends[1])) {
+      edges[b] = {ends[0], ends[1]};
+    } else if (!ends.empty()) {
+      edges[b] = {ends[0], 2.0 * mid - ends[0]};
+    } else {
+      edges[b] = perpendicular_bisector(start, d);
+    }
+  }
+  return edges;
+}
+
+}  // namespace
+
+std::vector<Segment> bond_segments(const Network& reference, CutRule rule) {
+  if (rule == CutRule::dual) return ring_dual_edges(reference);
+  std::vector<Segment> segments(reference.bond_count());
+  for (std::size_t b = 0; b < reference.bond_count(); ++b) {
+    const Vec2 start = reference.position[reference.bonds[b][0]], d = reference.bond_vector(b);
+    segments[b] = rule == CutRule::literal ? Segment{start, start + d} : perpendicular_bisector(start, d);
+  }
+  return segments;
+}
+
+std::vector<Segment> crack_segments(const Network& reference, std::span<const Segment> per_bond,
+                                    std::span<const std::int32_t> broken) {
   const bool periodic_x = reference.box.periodic[0];
   std::vector<Segment> segments;
   segments.reserve(broken.size() * (periodic_x ? 3 : 1));
   for (std::int32_t b : broken) {
-    if (b < 0 || static_cast<std::size_t>(b) >= reference.bond_count())
-      throw InputError(fmt::format("broken bonds: index {} out of range [0, {})", b, reference.bond_count()));
-    const Vec2 start = reference.position[reference.bonds[b][0]], d = reference.bond_vector(b);
-    Segment s{start, start + d};
-    if (rule == CutRule::dual) {
-      const Vec2 mid = start + 0.5 * d, n{-half_dual * d.y, half_dual * d.x};
-      s = {mid - n, mid + n};
-    }
+    if (b < 0 || static_cast<std::size_t>(b) >= per_bond.size())
+      throw InputError(fmt::format("broken bonds: index {} out of range [0, {})", b, per_bond.size()));
+    const Segment s = per_bond[b];
     segments.push_back(s);
     if (!periodic_x) continue;
     for (double shift : {-reference.box.length.x, reference.box.length.x})
       segments.push_back({s.a + Vec2{shift, 0.0}, s.b + Vec2{shift, 0.0}});
   }
   return segments;
+}
+
+std::vector<Segment> crack_segments(const Network& reference, std::span<const std::int32_t> broken, CutRule rule) {
+  return crack_segments(reference, bond_segments(reference, rule), broken);
 }
 
 std::vector<std::int32_t> straight_cut_bonds(const Network& reference, double y_cut, double x_end) {

@@ -157,14 +157,14 @@ TEST(Resistance, SameResultOnAllRanksAsOnOne) {
   EXPECT_GT(world.resistance, g.intact_resistance());
 }
 
-TEST(Resistance, DualSegmentIsThePerpendicularBisector) {
+TEST(Resistance, BisectorSegmentsAndTheirPeriodicImages) {
   Network net;
   net.box.length = {10.0, 10.0};
   net.box.periodic = {true, false};
   net.position = {{1.0, 1.0}, {1.0, 3.0}, {9.0, 5.0}, {1.0, 5.0}};
   net.bonds = {{0, 1}, {2, 3}};  // bond 1 crosses the periodic x boundary
   const std::vector<std::int32_t> broken{0, 1};
-  const auto dual = crack_segments(net, broken, CutRule::dual);
+  const auto dual = crack_segments(net, broken, CutRule::bisector);
   ASSERT_EQ(dual.size(), 6u);  // each with its images at -Lx and +Lx
   EXPECT_NEAR(dual[0].a.x, 1.0 + std::sqrt(3.0), 1e-12);
   EXPECT_NEAR(dual[0].b.x, 1.0 - std::sqrt(3.0), 1e-12);
@@ -178,7 +178,7 @@ TEST(Resistance, DualSegmentIsThePerpendicularBisector) {
   EXPECT_EQ(literal[0].a, (Vec2{1.0, 1.0}));
   EXPECT_EQ(literal[0].b, (Vec2{1.0, 3.0}));
   EXPECT_EQ(literal[3].b, (Vec2{11.0, 5.0}));
-  EXPECT_THROW(crack_segments(net, std::vector<std::int32_t>{2}, CutRule::dual), InputError);
+  EXPECT_THROW(crack_segments(net, std::vector<std::int32_t>{2}, CutRule::bisector), InputError);
 }
 
 // A zigzag honeycomb cut along its midline breaks bonds parallel to the current: their dual edges
@@ -210,6 +210,45 @@ TEST(Resistance, DualRuleCutsCurrentParallelToBrokenBonds) {
   EXPECT_GT(dual_half.relative(), lower);
   EXPECT_LT(dual_half.relative(), static_cast<double>(g.nx) / (g.nx - n));
   EXPECT_LT(literal_half.relative(), 1.0 + 0.5 * (dual_half.relative() - 1.0));
+}
+
+// In a perfect honeycomb the segment between the centroids of the two rings sharing a bond is its
+// perpendicular bisector of length sqrt(3) a; bonds on the strip's edges mirror their one ring.
+TEST(Resistance, RingDualEdgesOfAHoneycombAreTheBisectors) {
+  HoneycombSpec spec;
+  spec.width = 8;
+  spec.length = 6;
+  const Network net = make_honeycomb(spec);
+  const auto dual = bond_segments(net, CutRule::dual), bisector = bond_segments(net, CutRule::bisector);
+  ASSERT_EQ(dual.size(), net.bond_count());
+  for (std::size_t b = 0; b < net.bond_count(); ++b) {
+    const Segment d = dual[b], s = bisector[b];
+    const double same = std::max(norm(d.a - s.a), norm(d.b - s.b)), swapped = std::max(norm(d.a - s.b), norm(d.b - s.a));
+    EXPECT_LT(std::min(same, swapped), 1e-9) << "bond " << b;
+  }
+}
+
+// Randomly displaced atoms: the bisectors of consecutive broken bonds no longer meet, but their
+// ring dual edges share the ring centroids, so a cut through the sample is still an open circuit.
+TEST(Resistance, RingDualEdgesCloseTheBarrierInADisorderedNetwork) {
+  HoneycombSpec spec;
+  spec.width = 14;
+  spec.length = 16;
+  Network net = make_honeycomb(spec);
+  for (std::size_t i = 0; i < net.atom_count(); ++i) {  // deterministic pseudo-random offsets, |d| < 0.2 a
+    const double u = std::sin(12.9898 * i + 1.0) * 43758.5453, v = std::sin(78.233 * i + 2.0) * 12345.6789;
+    net.position[i] += 0.2 * spec.a * Vec2{u - std::floor(u) - 0.5, v - std::floor(v) - 0.5};
+  }
+  const ResistorGrid g = grid_covering(net.position, 0.25 * spec.a);
+  const double y_mid = g.origin.y + 0.5 * (g.ny - 1) * g.spacing;
+  const auto through = straight_cut_bonds(net, y_mid, 1e9);
+  const ResistanceResult dual = solve(g, crack_segments(net, through, CutRule::dual));
+  EXPECT_FALSE(dual.connected);
+  EXPECT_TRUE(solve(g, crack_segments(net, through, CutRule::bisector)).connected);  // leaks
+  const auto half = straight_cut_bonds(net, y_mid, g.origin.x + 0.5 * (g.nx - 1) * g.spacing);
+  const ResistanceResult partial = solve(g, crack_segments(net, half, CutRule::dual));
+  EXPECT_TRUE(partial.connected);
+  EXPECT_GT(partial.relative(), 1.1);
 }
 
 }  // namespace

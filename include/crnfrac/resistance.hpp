@@ -43,15 +43,24 @@ struct Segment {
   Vec2 a, b;
 };
 
-// How a broken bond cuts the layer. dual: the bond's dual edge, here its perpendicular bisector of
-// length sqrt(3) |bond| through the midpoint (exactly the segment between the two ring centroids in
-// a honeycomb), so consecutive broken bonds form a closed barrier. literal: the bond segment itself
-// (cannot cut current running parallel to the bond).
-enum class CutRule { dual, literal };
+// How a broken bond cuts the layer. dual: the bond's dual edge, the segment joining the centroids
+// (vertex means) of the two rings sharing it (find_rings), so consecutive broken bonds form a closed
+// barrier; a bond on the sample's edge, with a ring on one side only, gets that segment mirrored
+// through its midpoint. bisector: the bond's perpendicular bisector of length sqrt(3) |bond| through
+// its midpoint (the dual edge of a perfect honeycomb, without ring analysis). literal: the bond
+// segment itself (cannot cut current running parallel to the bond).
+enum class CutRule { dual, bisector, literal };
 
-// One segment per broken bond in reference coordinates, starting from the bond's first atom; in a box
-// periodic along x, followed by its two images at -Lx and +Lx, so cuts at the periodic seam reach
-// both sides of the grid. Throws InputError for an index out of range.
+// The crack segment of every bond of the reference network (index = bond), in reference coordinates
+// and starting near the bond's first atom.
+std::vector<Segment> bond_segments(const Network& reference, CutRule rule);
+
+// The segments of the broken bonds out of `per_bond` (from bond_segments); in a box periodic along x,
+// each is followed by its images at -Lx and +Lx, so cuts at the periodic seam reach both sides of
+// the grid. Throws InputError for an index out of range.
+std::vector<Segment> crack_segments(const Network& reference, std::span<const Segment> per_bond,
+                                    std::span<const std::int32_t> broken);
+// Convenience for one-off use: bond_segments(reference, rule), then the above.
 std::vector<Segment> crack_segments(const Network& reference, std::span<const std::int32_t> broken, CutRule rule);
 
 // Bonds crossing the line y = y_cut whose midpoint has x < x_end: a straight crack from the left.

@@ -62,9 +62,10 @@ void add_resistance(CLI::App& app) {
       ->check(CLI::NonNegativeNumber);
   cmd->add_option("--spacing", opt->spacing, "grid spacing h (default: half the mean bond length)")
       ->check(CLI::PositiveNumber);
-  cmd->add_option("--rule", opt->rule, "crack segment of a broken bond: its dual edge or the bond itself")
+  cmd->add_option("--rule", opt->rule,
+                  "crack segment of a broken bond: dual edge (ring centroids), perpendicular bisector, the bond")
       ->capture_default_str()
-      ->check(CLI::IsMember({"dual", "literal"}));
+      ->check(CLI::IsMember({"dual", "bisector", "literal"}));
   cmd->add_option("--petsc-options", opt->petsc_options, "PETSc options, e.g. '-res_pc_type hypre -res_ksp_monitor'");
   cmd->add_flag("--json", opt->json, "print a JSON record");
   cmd->callback([opt] {
@@ -81,7 +82,9 @@ void add_resistance(CLI::App& app) {
       const double y_mid = grid.origin.y + 0.5 * (grid.ny - 1) * grid.spacing;
       broken = straight_cut_bonds(net, y_mid, opt->cut_length);
     }
-    const CutRule rule = opt->rule == "literal" ? CutRule::literal : CutRule::dual;
+    const CutRule rule = opt->rule == "literal"    ? CutRule::literal
+                         : opt->rule == "bisector" ? CutRule::bisector
+                                                   : CutRule::dual;
     const std::vector<Segment> cracks = crack_segments(net, broken, rule);
 
     petsc_initialize();
