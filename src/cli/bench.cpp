@@ -55,19 +55,23 @@ void add_bench(CLI::App& app) {
     double mem = static_cast<double>(dyn.memory_bytes()), mem_total = 0.0;
     MPI_Allreduce(&mem, &mem_total, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
     const double force = dyn.force_seconds() - force0, halo = dyn.halo_seconds() - halo0;
+    std::int64_t ghosts = dyn.domain().ghosts(), ghost_min = 0, ghost_max = 0;
+    MPI_Allreduce(&ghosts, &ghost_min, 1, MPI_INT64_T, MPI_MIN, MPI_COMM_WORLD);
+    MPI_Allreduce(&ghosts, &ghost_max, 1, MPI_INT64_T, MPI_MAX, MPI_COMM_WORLD);
     if (opt->json) {
       print_json({{"atoms", net.atom_count()}, {"ranks", ranks}, {"steps", opt->steps}, {"seconds", seconds},
                   {"atom_steps_per_s", rate}, {"atom_steps_per_s_per_rank", rate / ranks},
                   {"force_seconds_rank0", force}, {"halo_seconds_rank0", halo},
                   {"engine_bytes_per_atom", mem_total / net.atom_count()}, {"broken_bonds", o.broken_bonds},
-                  {"edge_cut", partition.edge_cut}, {"imbalance", partition.imbalance}});
+                  {"edge_cut", partition.edge_cut}, {"imbalance", partition.imbalance},
+                  {"ghosts_min", ghost_min}, {"ghosts_max", ghost_max}});
     } else {
       say("bench: {} atoms, {} bonds, {} ranks, {} steps of dt {} (eta {}, breaking on)\n", net.atom_count(),
           net.bond_count(), ranks, opt->steps, p.dt, p.kernel.eta);
       say("  loop {:.3f} s: {:.4g} atom-steps/s ({:.4g} per rank); rank 0: forces {:.3f} s, halo {:.3f} s\n", seconds,
           rate, rate / ranks, force, halo);
-      say("  engine memory {:.0f} bytes/atom; {} bonds broken; edge cut {}, imbalance {:.2f}%\n",
-          mem_total / net.atom_count(), o.broken_bonds, partition.edge_cut, 100 * partition.imbalance);
+      say("  engine memory {:.0f} bytes/atom; {} bonds broken; edge cut {}, imbalance {:.2f}%, ghost atoms per rank {}..{}\n",
+          mem_total / net.atom_count(), o.broken_bonds, partition.edge_cut, 100 * partition.imbalance, ghost_min, ghost_max);
     }
   });
 }
