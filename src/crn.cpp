@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <ctime>
 #include <cmath>
 #include <fstream>
 #include <numbers>
@@ -346,6 +347,7 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
   validate(options, model);
   using Clock = std::chrono::steady_clock;
   const auto start = Clock::now();
+  const std::clock_t cpu_start = std::clock();  // CPU time too: the machine may be shared
   const std::string print = fingerprint(options, model);
   std::mt19937_64 rng(options.seed);
   Counters k;
@@ -428,6 +430,7 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
   }
   report();
   const double mc_seconds = seconds();
+  const double mc_cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
 
   // Closing relaxation: positions at fixed box, then positions and box to zero stress.
   mc.relax_globally();
@@ -453,7 +456,10 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
   f["final_max_force"] = final_relax.max_force;
   f["mc_seconds"] = mc_seconds;
   f["seconds"] = seconds();
+  f["mc_cpu_seconds"] = mc_cpu_seconds;
+  f["cpu_seconds"] = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   f["attempts_per_second"] = mc_seconds > 0.0 ? k.attempts / mc_seconds : 0.0;
+  f["attempts_per_cpu_second"] = mc_cpu_seconds > 0.0 ? k.attempts / mc_cpu_seconds : 0.0;
   if (run.resume) f["resumed"] = std::int64_t{1};
   return result;
 }

@@ -14,7 +14,7 @@ namespace crnfrac {
 
 struct SwitchRules {
   int min_ring = 5;   // no ring may shrink below this (>= 4: 3-rings are never allowed)
-  int max_ring = 11;  // no ring may grow above this
+  int max_ring = 11;  // no ring may grow above this (the CRN default deck uses 8)
 };
 
 // A transposition of bond b-c: bonds a-b and c-d become a-c and b-d, where a (neighbour of b)

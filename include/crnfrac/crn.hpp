@@ -14,21 +14,22 @@
 
 namespace crnfrac {
 
+// Defaults = input/crn_default.toml (E_SW ~ 0.73 for k_r = k_theta = 1, a = 4).
 struct CrnSchedule {
-  double kT_randomise = 0.73;      // ~ E_SW for k_r = k_theta = 1, a = 4
+  double kT_randomise = 0.45;      // randomisation temperature
   double randomise_switches = 3.0; // accepted switches per atom at kT_randomise
   double randomise_attempt_limit = 100.0;  // attempts per atom after which randomisation stops anyway
-  double kT_final = 0.02;          // last cooling temperature
-  int cooling_stages = 20;         // geometric steps from kT_randomise (exclusive) to kT_final
-  double stage_attempts = 0.5;     // attempted switches per atom per cooling stage
-  double quench_attempts = 0.5;    // attempted switches per atom at T = 0
+  double kT_final = 0.1;           // last cooling temperature
+  int cooling_stages = 2;          // geometric steps from kT_randomise (exclusive) to kT_final
+  double stage_attempts = 0.1;     // attempted switches per atom per cooling stage
+  double quench_attempts = 0.1;    // attempted switches per atom at T = 0
 };
 
 struct CrnOptions {
-  int width = 162;   // atom levels across y of the starting honeycomb (zigzag, multiple of 4)
+  int width = 160;   // atom levels across y of the starting honeycomb (zigzag, multiple of 4)
   int length = 272;  // atoms per level along x
   std::uint64_t seed = 1;
-  SwitchRules rules;
+  SwitchRules rules{.min_ring = 5, .max_ring = 8};
   int local_radius = 5;           // free atoms: within this many bonds of the switched bond
   FireOptions local_fire{.force_tolerance = 1e-3, .max_steps = 2000};
   double global_relax_every = 0.1;  // accepted switches per atom between fixed-box global relaxations
