@@ -377,6 +377,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
     }
     const double t0 = MPI_Wtime();  // output time: frames and checkpoints (observing is compute)
     if (((config.snapshot_every > 0 && s % config.snapshot_every == 0) || s == 0 || final) && s != last_frame) {
+      dyn.verify_break_consistency();  // every copy of every bond agrees (cheap next to a frame)
       file.write_frame(dyn);
       last_frame = s;
     }

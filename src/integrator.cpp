@@ -188,7 +188,10 @@ GlobalState Dynamics::gather_state() const {
   g.broken.assign(global_bonds_, 0);
   for (std::size_t k = 0; k < all_bidx.size(); ++k) g.broken[all_bidx[k]] = static_cast<std::uint8_t>(all_flag[k]);
   g.step = step_;
-  double acc[2] = {kernel_.dissipation_sum(), kernel_.removed_at_breaks()}, sum[2];
+  // The dashpot work up to this step: if observe() already evaluated this step's forces, their
+  // power belongs to the next step (a restart evaluates them again).
+  double acc[2] = {forces_fresh_ ? dissipation_before_refresh_ : kernel_.dissipation_sum(), kernel_.removed_at_breaks()},
+         sum[2];
   MPI_Allreduce(acc, sum, 2, MPI_DOUBLE, MPI_SUM, comm_);
   g.dissipated_per_dt = sum[0];
   g.removed = sum[1];

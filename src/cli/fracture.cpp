@@ -34,7 +34,7 @@ void add_fracture(CLI::App& app) {
   };
   auto opt = std::make_shared<Options>();
   cmd->add_option("deck", opt->deck, "TOML deck of keys (docs/fracture.md); optional")->check(CLI::ExistingFile);
-  cmd->add_option("--set", opt->set, "override a deck key: --set key=value (repeatable)")->take_last()->allow_extra_args(false);
+  cmd->add_option("--set", opt->set, "override a deck key: --set key=value (repeatable)")->allow_extra_args(false);
   cmd->add_option("-o,--output", opt->output, "run file to write (H5MD; an .xmf companion goes beside it)")->capture_default_str();
   cmd->add_flag("--restart", opt->restart, "continue an interrupted run from its newer checkpoint");
   cmd->add_flag("--json", opt->json, "print a final JSON record on stdout");
