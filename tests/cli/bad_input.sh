@@ -92,8 +92,8 @@ expect_bad "export into a missing directory" no_such_dir/out.data - -- export go
 expect_bad "import into a missing directory" no_such_dir/out.h5 - -- import good.data -o no_such_dir/out.h5
 
 # Non-positive sizes, unknown options and subcommands.
-expect_bad "zero width" "--width: Value 0" out.h5 -- lattice --width 0 -o out.h5
-expect_bad "negative length" "--length: Value -3" out.h5 -- lattice --length -3 -o out.h5
+expect_bad "zero width" "--width: must be > 0, got 0" out.h5 -- lattice --width 0 -o out.h5
+expect_bad "negative length" "--length: must be > 0, got -3" out.h5 -- lattice --length -3 -o out.h5
 expect_bad "unknown option" "--bogus" - -- energy good.h5 --bogus
 expect_bad "unknown subcommand" frobnicate - -- frobnicate
 expect_bad "export without -o" "--output" - -- export good.h5
