@@ -454,13 +454,10 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
   f["final_relax_steps"] = std::int64_t{final_relax.steps};
   f["final_relax_converged"] = std::int64_t{final_relax.converged};
   f["final_max_force"] = final_relax.max_force;
-  f["mc_seconds"] = mc_seconds;
-  f["seconds"] = seconds();
-  f["mc_cpu_seconds"] = mc_cpu_seconds;
-  f["cpu_seconds"] = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
-  f["attempts_per_second"] = mc_seconds > 0.0 ? k.attempts / mc_seconds : 0.0;
-  f["attempts_per_cpu_second"] = mc_cpu_seconds > 0.0 ? k.attempts / mc_cpu_seconds : 0.0;
-  if (run.resume) f["resumed"] = std::int64_t{1};
+  result.mc_seconds = mc_seconds;
+  result.mc_cpu_seconds = mc_cpu_seconds;
+  result.seconds = seconds();
+  result.cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   return result;
 }
 

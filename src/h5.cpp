@@ -26,7 +26,9 @@ Handle dataspace(const std::vector<hsize_t>& dims) {
 void write_dataset(hid_t parent, const std::string& name, const std::vector<hsize_t>& dims,
                    hid_t file_type, hid_t mem_type, const void* data) {
   Handle space = dataspace(dims);
-  Handle set{check(H5Dcreate2(parent, name.c_str(), file_type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+  Handle dcpl{H5Pcreate(H5P_DATASET_CREATE), H5Pclose};
+  H5Pset_obj_track_times(dcpl, 0);  // no timestamps: same content, same bytes
+  Handle set{check(H5Dcreate2(parent, name.c_str(), file_type, space, H5P_DEFAULT, dcpl, H5P_DEFAULT),
                    "create dataset " + name), H5Dclose};
   check(H5Dwrite(set, mem_type, H5S_ALL, H5S_ALL, H5P_DEFAULT, data), "write dataset " + name);
 }
@@ -68,7 +70,9 @@ Handle create_file(const std::string& path, const std::string& shown_as) {
   quiet_errors();
   Handle fapl{H5Pcreate(H5P_FILE_ACCESS), H5Pclose};
   H5Pset_libver_bounds(fapl, H5F_LIBVER_V18, H5F_LIBVER_LATEST);
-  hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
+  Handle fcpl{H5Pcreate(H5P_FILE_CREATE), H5Pclose};
+  H5Pset_obj_track_times(fcpl, 0);  // root group without timestamps
+  hid_t id = H5Fcreate(path.c_str(), H5F_ACC_TRUNC, fcpl, fapl);
   if (id < 0)
     throw InputError(fmt::format("{}: cannot create file (does its directory exist and is it writable?)",
                                  shown_as.empty() ? path : shown_as));
@@ -85,9 +89,12 @@ Handle open_file(const std::string& path) {
 }
 
 Handle create_group(hid_t parent, const std::string& name) {
-  Handle lcpl{H5Pcreate(H5P_LINK_CREATE), H5Pclose};
-  H5Pset_create_intermediate_group(lcpl, 1);
-  return {check(H5Gcreate2(parent, name.c_str(), lcpl, H5P_DEFAULT, H5P_DEFAULT), "create group " + name), H5Gclose};
+  // Missing parents are created one by one so that they, too, carry no timestamps.
+  for (std::size_t slash = name.find('/', 1); slash != std::string::npos; slash = name.find('/', slash + 1))
+    if (!exists(parent, name.substr(0, slash))) create_group(parent, name.substr(0, slash));
+  Handle gcpl{H5Pcreate(H5P_GROUP_CREATE), H5Pclose};
+  H5Pset_obj_track_times(gcpl, 0);  // no timestamps: same content, same bytes
+  return {check(H5Gcreate2(parent, name.c_str(), H5P_DEFAULT, gcpl, H5P_DEFAULT), "create group " + name), H5Gclose};
 }
 
 Handle open_group(hid_t parent, const std::string& name, const std::string& file) {

@@ -51,7 +51,9 @@ struct CrnRun {
 
 struct CrnResult {
   Network torus;         // relaxed with its box at zero stress
-  Parameters figures;    // schedule, counters and timings, for /parameters
+  Parameters figures;    // counters, for /parameters (no timings: the file must not depend on them)
+  double mc_seconds = 0.0, mc_cpu_seconds = 0.0;  // Monte Carlo part: wall and CPU time
+  double seconds = 0.0, cpu_seconds = 0.0;        // including the final relaxation
 };
 
 // Runs the whole schedule: randomisation, cooling, T = 0 quench and the final relaxation.

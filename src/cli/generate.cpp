@@ -140,9 +140,14 @@ void add_generate(CLI::App& app) {
         write_sample(opt->output, out, params);
         std::remove(run.checkpoint.c_str());
         fmt::print(stderr, "wrote {}: {} atoms, {} bonds, box {:.6g} x {:.6g}; P5 {:.3f} P6 {:.3f} P7 {:.3f}, "
-                   "rms angle {:.2f} deg, {:.0f} s\n", opt->output, out.atom_count(), out.bond_count(),
-                   out.box.length.x, out.box.length.y, quality.fraction(5), quality.fraction(6), quality.fraction(7),
-                   quality.rms_angle_deviation_deg, std::get<double>(params["seconds"]));
+                   "rms angle {:.2f} deg\n", opt->output, out.atom_count(), out.bond_count(), out.box.length.x,
+                   out.box.length.y, quality.fraction(5), quality.fraction(6), quality.fraction(7),
+                   quality.rms_angle_deviation_deg);
+        const auto attempts = std::get<std::int64_t>(params["attempts"]);
+        fmt::print(stderr, "timing: monte carlo {:.1f} s wall, {:.1f} s cpu, {} attempts, {:.0f} attempts/s wall, "
+                   "{:.1f} us/attempt cpu; generation {:.1f} s wall, {:.1f} s cpu\n", result.mc_seconds,
+                   result.mc_cpu_seconds, attempts, attempts / std::max(result.mc_seconds, 1e-9),
+                   1e6 * result.mc_cpu_seconds / std::max<double>(attempts, 1), result.seconds, result.cpu_seconds);
       } catch (const InputError& e) {
         error = e.what();
       }
