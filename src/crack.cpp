@@ -194,24 +194,40 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
     }
   }
 
+  rep.tip_x_final = tip_x;
+  rep.t_last_advance = rep.tip.empty() ? 0.0 : rep.tip.back().t;
+  const double window_from = rep.x_seed_tip + transient, window_to = rep.x_end - margin;
+  if (window_from >= window_to)
+    throw InputError(fmt::format("crack measurement: the sample is too short: the steady window would start at x = {:.4g} "
+                                 "(seed tip {:.4g} + transient {:.4g}) but the end zone starts at x = {:.4g}",
+                                 window_from, rep.x_seed_tip, transient, window_to));
+  const bool reached_end = tip_x >= window_to;
+  const bool arrested = !reached_end && t_end - rep.t_last_advance > opt.arrest_fraction * t_end;
+
   // Steady window: past the start-up transient, short of the end zone.
   std::vector<double> ts, xs;
   for (const TipPoint& p : rep.tip)
-    if (p.x >= rep.x_seed_tip + transient && p.x <= rep.x_end - margin) ts.push_back(p.t), xs.push_back(p.x);
-  if (ts.size() < 5)
-    throw InputError(fmt::format(
-        "crack measurement: the steady window (tip between x = {:.4g} and {:.4g}) holds {} tip points, fewer than 5: "
-        "the crack arrested at x = {:.4g} or the sample is too short for a transient of {:.4g}",
-        rep.x_seed_tip + transient, rep.x_end - margin, ts.size(), tip_x, transient));
-  const LineFit fit = fit_line(ts, xs);
-  rep.v = fit.slope, rep.v_err = fit.slope_err;
-  rep.window_t0 = ts.front(), rep.window_t1 = ts.back(), rep.window_x0 = xs.front(), rep.window_x1 = xs.back();
-  rep.window_points = static_cast<int>(ts.size());
+    if (p.x >= window_from && p.x <= window_to) ts.push_back(p.t), xs.push_back(p.x);
+  if (arrested) {
+    rep.window_t0 = 0, rep.window_t1 = rep.t_last_advance, rep.window_x0 = rep.x_seed_tip, rep.window_x1 = tip_x;
+  } else if (ts.size() < 5) {
+    throw InputError(reached_end
+        ? fmt::format("crack measurement: the steady window (tip between x = {:.4g} and {:.4g}) holds {} tip points, fewer "
+                      "than 5: the sample is too short for a transient of {:.4g}", window_from, window_to, ts.size(), transient)
+        : fmt::format("crack measurement: the crack was still advancing (tip x = {:.4g} at t = {:.4g}) when the run ended "
+                      "at t = {:.4g}, short of the end zone x = {:.4g}: run more steps", tip_x, rep.t_last_advance, t_end,
+                      window_to));
+  } else {
+    const LineFit fit = fit_line(ts, xs);
+    rep.v = fit.slope, rep.v_err = fit.slope_err;
+    rep.window_t0 = ts.front(), rep.window_t1 = ts.back(), rep.window_x0 = xs.front(), rep.window_x1 = xs.back();
+    rep.window_points = static_cast<int>(ts.size());
+  }
 
   // L(t) = eps * broken bonds since t = 0, and its rate from a moving linear regression.
   const int grid = 1000;
   rep.dt_grid = t_end / grid;
-  const double tau = opt.smoothing_time > 0 ? opt.smoothing_time : 5 * opt.a / rep.v;
+  const double tau = opt.smoothing_time > 0 ? opt.smoothing_time : rep.v > 0 ? 5 * opt.a / rep.v : 0.05 * t_end;
   std::size_t next = 0;
   for (int k = 0; k <= grid; ++k) {
     const double t = k * rep.dt_grid;
@@ -219,6 +235,7 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
     rep.time.push_back(t);
     rep.length.push_back(opt.eps * static_cast<double>(next));
   }
+  rep.smoothing_time = tau;
   const int half = std::max(1, static_cast<int>(std::lround(0.5 * tau / rep.dt_grid)));
   rep.length_rate.resize(rep.time.size());
   double sum = 0, sum2 = 0;
@@ -267,7 +284,7 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   }
   std::stable_sort(rep.branches.begin(), rep.branches.end(), [](const Branch& a, const Branch& b) { return a.bonds > b.bonds; });
 
-  const bool through = tip_x >= rep.x_end - margin;
+  const bool through = reached_end;
   const bool macro = std::any_of(rep.branches.begin(), rep.branches.end(), [](const Branch& b) { return b.reaches_end; });
   rep.outcome = macro ? CrackOutcome::branched : through ? CrackOutcome::through : CrackOutcome::arrested;
   return rep;

@@ -88,6 +88,8 @@ const std::vector<Key>& keys() {
       model_real("break_ratio", &Model::break_ratio),
       model_real("mass", &Model::mass),
       real("crack_length", &FractureConfig::crack_length),
+      real("drive_speed", &FractureConfig::drive_speed),
+      real("drive_length", &FractureConfig::drive_length),
       boolean("breaking", &FractureConfig::breaking),
       boolean("periodic_x", &FractureConfig::periodic_x),
       boolean("relax", &FractureConfig::relax),
@@ -135,6 +137,11 @@ void validate(const FractureConfig& c) {
   if (c.snapshot_every < 0) throw InputError(fmt::format("snapshot_every: {} must be >= 0 (0: first and last frame only)", c.snapshot_every));
   if (c.checkpoint_every < 0) throw InputError(fmt::format("checkpoint_every: {} must be >= 0 (0: none)", c.checkpoint_every));
   if (c.progress_every < 0) throw InputError(fmt::format("progress_every: {} must be >= 0 (0: quiet)", c.progress_every));
+  if (!(c.drive_speed >= 0.0)) throw InputError(fmt::format("drive_speed: {} must be >= 0 (0: no driven start)", c.drive_speed));
+  if (!(c.drive_length >= 0.0)) throw InputError(fmt::format("drive_length: {} must be >= 0", c.drive_length));
+  if ((c.drive_speed > 0.0) != (c.drive_length > 0.0))
+    throw InputError(fmt::format("drive_speed = {} and drive_length = {}: a driven start needs both > 0 (or both 0: off)",
+                                 c.drive_speed, c.drive_length));
   if (c.relax_steps < 0 || !(c.relax_tolerance > 0.0))
     throw InputError("relax_steps must be >= 0 and relax_tolerance > 0");
 }
@@ -143,10 +150,24 @@ void validate(const FractureConfig& c) {
 std::string fingerprint(const FractureConfig& c, double delta) {
   return fmt::format("sample={} delta={:.17g} eta={:.17g} damp_angles={} dt={:.17g} k_theta={:.17g} k_r={:.17g} a={:.17g} "
                      "break_ratio={:.17g} mass={:.17g} crack_length={:.17g} breaking={} relax={} relax_tolerance={:.17g} "
-                     "relax_steps={} periodic_x={}",
+                     "relax_steps={} periodic_x={} drive_speed={:.17g} drive_length={:.17g}",
                      c.sample, delta, c.eta, c.damp_angles, c.dt, c.model.k_theta, c.model.k_r, c.model.a,
                      c.model.break_ratio, c.model.mass, c.crack_length, c.breaking, c.relax, c.relax_tolerance,
-                     c.relax_steps, c.periodic_x);
+                     c.relax_steps, c.periodic_x, c.drive_speed, c.drive_length);
+}
+
+// The midline bonds (crossing y_mid) past the seed with reference midpoint x < `to`, by x: the
+// bonds a driven start cuts.
+std::vector<std::pair<double, std::int32_t>> driven_bonds(const Network& net, const std::vector<std::uint8_t>& seed, double to) {
+  const std::vector<std::uint8_t> midline = seed_crack(net, to);
+  std::vector<std::pair<double, std::int32_t>> out;
+  for (std::size_t b = 0; b < net.bond_count(); ++b) {
+    if (!midline[b] || seed[b]) continue;
+    const double x = net.position[net.bonds[b][0]].x + 0.5 * net.bond_vector(b).x;
+    out.push_back({x - net.box.length.x * std::floor(x / net.box.length.x), static_cast<std::int32_t>(b)});
+  }
+  std::sort(out.begin(), out.end());
+  return out;
 }
 
 struct PhaseTimes {
@@ -285,6 +306,9 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
                                  delta, delta / result.delta_G, stretch,
                                  delta * (model.break_ratio - 1.0) / (stretch * model.break_ratio - 1.0)));
   std::vector<std::uint8_t> seed = seed_crack(start, crack_length);
+  const std::vector<std::pair<double, std::int32_t>> driven =
+      config.drive_speed > 0 ? driven_bonds(start, seed, crack_length + config.drive_length)
+                             : std::vector<std::pair<double, std::int32_t>>{};
   std::int64_t seeded = 0;
   for (auto s : seed) seeded += s;
   Checkpoint resume;
@@ -409,15 +433,31 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
                  series.tip_x.empty() ? 0.0 : series.tip_x.back(), rate, eta_s);
     }
   };
-  if (!restart) record(config.steps == 0);
+  // Driven start: before the forces of step n, the midline bonds whose reference x is behind the
+  // front crack_length + drive_speed t_n are cut (a pure function of t_n and the geometry, so a
+  // restart cuts the same ones; bonds already broken are skipped).
+  std::size_t next_driven = 0;
+  auto drive = [&] {
+    if (config.drive_speed <= 0 || dyn.time() >= config.drive_length / config.drive_speed) return;
+    const double front = crack_length + config.drive_speed * dyn.time();
+    std::vector<std::int32_t> now;
+    while (next_driven < driven.size() && driven[next_driven].first < front) now.push_back(driven[next_driven++].second);
+    if (!now.empty()) dyn.force_break(now);
+  };
+  if (!restart) {
+    drive();
+    record(config.steps == 0);
+  }
   while (dyn.step_count() < config.steps && !stop) {
     dyn.step();
+    drive();
     record(dyn.step_count() == config.steps);
   }
   if (last_frame != dyn.step_count()) record(true);  // the tip stop: make sure the last frame is written
   dyn.verify_break_consistency();
   const double loop = MPI_Wtime() - loop_start;
-  file.finish(series);
+  result.state = dyn.gather_state();
+  file.finish(series, BreakHistory{net, break_times(result.state.break_step, config.dt), seed});
 
   result.steps_run = dyn.step_count() - first_step;
   result.seconds = loop;
@@ -426,7 +466,6 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   times.halo = dyn.halo_seconds();
   print_timing(times, loop, result.atom_steps_per_s, ranks, comm);
   if (result.tip_reached_end) say(fmt::format("stopped: the crack tip reached x = {:.2f} (limit {:.2f})\n", result.final.tip_x, stop_at));
-  result.state = dyn.gather_state();
   return result;
 }
 

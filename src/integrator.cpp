@@ -59,6 +59,8 @@ Dynamics::Dynamics(const Network& net, const std::vector<Angle>& angles, const S
     dt_over_m_[k] = held ? 0.0 : params.dt / params.kernel.model.mass;
     if (held) state_.vx[k] = state_.vy[k] = 0.0;
   }
+  break_step_.resize(domain_.global_bond.size());
+  for (std::size_t b = 0; b < break_step_.size(); ++b) break_step_[b] = kernel_.broken(b) ? 0 : -1;
   bond_mid_x_.resize(domain_.global_bond.size());
   for (std::size_t b = 0; b < bond_mid_x_.size(); ++b) {
     const Bond& bond = net.bonds[domain_.global_bond[b]];
@@ -72,6 +74,7 @@ Dynamics::Dynamics(const Network& net, const std::vector<Angle>& angles, const S
 void Dynamics::refresh_forces() {
   const double t0 = MPI_Wtime();
   kernel_.compute(state_, fx_, fy_);
+  for (const std::int32_t b : kernel_.last_breaks()) break_step_[b] = step_;  // (the breaks were checked on x_n)
   force_seconds_ += MPI_Wtime() - t0;
   forces_fresh_ = true;
 }
@@ -185,8 +188,16 @@ GlobalState Dynamics::gather_state() const {
   counted_broken(bidx, flag);
   const auto all_bidx = all_gather(bidx, MPI_INT32_T, comm_);
   const auto all_flag = all_gather(flag, MPI_INT8_T, comm_);
+  std::vector<std::int64_t> steps;
+  for (std::size_t b = 0; b < domain_.global_bond.size(); ++b)
+    if (kernel_.counted_bond(b)) steps.push_back(break_step_[b]);
+  const auto all_steps = all_gather(steps, MPI_INT64_T, comm_);
   g.broken.assign(global_bonds_, 0);
-  for (std::size_t k = 0; k < all_bidx.size(); ++k) g.broken[all_bidx[k]] = static_cast<std::uint8_t>(all_flag[k]);
+  g.break_step.assign(global_bonds_, -1);
+  for (std::size_t k = 0; k < all_bidx.size(); ++k) {
+    g.broken[all_bidx[k]] = static_cast<std::uint8_t>(all_flag[k]);
+    g.break_step[all_bidx[k]] = all_steps[k];
+  }
   g.step = step_;
   // The dashpot work up to this step: if observe() already evaluated this step's forces, their
   // power belongs to the next step (a restart evaluates them again).
@@ -219,7 +230,10 @@ void Dynamics::restore(const GlobalState& g) {
     state_.vy[k] = g.velocity[i].y;
   }
   std::vector<std::uint8_t> broken(domain_.global_bond.size());
-  for (std::size_t b = 0; b < broken.size(); ++b) broken[b] = g.broken[domain_.global_bond[b]];
+  for (std::size_t b = 0; b < broken.size(); ++b) {
+    broken[b] = g.broken[domain_.global_bond[b]];
+    break_step_[b] = g.break_step[domain_.global_bond[b]];
+  }
   kernel_.set_broken(broken);
   const bool root = domain_.rank == 0;  // the summed accumulators continue on rank 0
   kernel_.set_accumulators(root ? g.dissipated_per_dt : 0.0, root ? g.removed : 0.0);
@@ -227,10 +241,31 @@ void Dynamics::restore(const GlobalState& g) {
   forces_fresh_ = false;
 }
 
+void Dynamics::force_break(std::span<const std::int32_t> global_bonds) {
+  if (local_of_global_bond_.empty()) {
+    local_of_global_bond_.assign(global_bonds_, -1);
+    for (std::size_t b = 0; b < domain_.global_bond.size(); ++b)
+      local_of_global_bond_[domain_.global_bond[b]] = static_cast<std::int32_t>(b);
+  }
+  std::vector<std::uint8_t> broken(domain_.global_bond.size());
+  for (std::size_t b = 0; b < broken.size(); ++b) broken[b] = kernel_.broken(b);
+  bool changed = false;
+  for (const std::int32_t g : global_bonds) {
+    const std::int32_t b = local_of_global_bond_[g];
+    if (b < 0 || broken[b]) continue;
+    broken[b] = 1;
+    break_step_[b] = step_;
+    changed = true;
+  }
+  if (!changed) return;
+  kernel_.set_broken(broken);
+  forces_fresh_ = false;
+}
+
 std::size_t Dynamics::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   return kernel_.memory_bytes() + bytes(state_.x) * 4 + bytes(fx_) + bytes(fy_) + bytes(dt_over_m_) +
-         bytes(bond_mid_x_) + bytes(domain_.global_atom) + bytes(domain_.global_bond) + bytes(domain_.global_angle);
+         bytes(bond_mid_x_) + bytes(break_step_) + bytes(domain_.global_atom) + bytes(domain_.global_bond) + bytes(domain_.global_angle);
 }
 
 double stable_dt(const Model& model, double eta) {

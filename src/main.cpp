@@ -31,6 +31,7 @@ int main(int argc, char** argv) {
   crnfrac::cli::add_fracture(app);
   crnfrac::cli::add_bench(app);
   crnfrac::cli::add_resistance(app);
+  crnfrac::cli::add_summary(app);
 
   int status = 0;
   try {

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <optional>
 #include <stdexcept>
 
@@ -18,6 +19,9 @@ namespace {
 constexpr const char* kPosition = "/particles/network/position";
 constexpr const char* kBroken = "/connectivity/broken";
 constexpr const char* kIntact = "/connectivity/intact_bonds";
+constexpr const char* kReference = "/particles/reference";
+constexpr const char* kBreakTime = "/connectivity/break_time";
+constexpr const char* kSeed = "/connectivity/seed";
 
 void check(herr_t status, const std::string& what) {
   if (status < 0) throw std::runtime_error("HDF5: cannot " + what);
@@ -187,7 +191,9 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
     if (bad) throw InputError(fmt::format("{}: cannot reopen the interrupted run file for --restart", partial));
     frames_ = frames;
     // A finished run being continued: its observables are rewritten from the checkpoint's series.
-    if (h5::exists(file_, "/observables")) check(H5Ldelete(file_, "/observables", H5P_DEFAULT), "drop old observables");
+    // So are its break history and reference network.
+    for (const char* old : {"/observables", kReference, kBreakTime, kSeed})
+      if (h5::exists(file_, old)) check(H5Ldelete(file_, old, H5P_DEFAULT), std::string("drop the old ") + old);
     auto steps = h5::read_integers(file_, std::string(kPosition) + "/step", partial);
     auto times = h5::read_doubles(file_, std::string(kPosition) + "/time", partial);
     if (steps.size() < frames)
@@ -263,7 +269,14 @@ void RunFile::write_frame(const Dynamics& dyn) {
 
 void RunFile::flush() { check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush the run file"); }
 
-void RunFile::finish(const ObservableSeries& s) {
+std::vector<double> break_times(const std::vector<std::int64_t>& break_step, double dt) {
+  std::vector<double> t(break_step.size());
+  for (std::size_t b = 0; b < t.size(); ++b)
+    t[b] = break_step[b] < 0 ? std::numeric_limits<double>::infinity() : static_cast<double>(break_step[b]) * dt;
+  return t;
+}
+
+void RunFile::finish(const ObservableSeries& s, const BreakHistory& breaks) {
   const hsize_t n = s.size();
   auto write_group = [&](const std::string& name, const std::vector<double>* real, const std::vector<std::int64_t>* integer) {
     h5::Handle g = h5::create_group(file_, "/observables/" + name);
@@ -284,6 +297,13 @@ void RunFile::finish(const ObservableSeries& s) {
   write_group("removed_at_breaks_energy", &s.removed_at_breaks, nullptr);
   write_group("broken_bonds", nullptr, &s.broken_bonds);
   write_group("crack_tip_x", &s.tip_x, nullptr);
+  // (every rank passes the same arrays, as for the observables)
+  write_particles(file_, breaks.reference, kReference);
+  {
+    h5::Handle conn = h5::open_group(file_, "/connectivity", path_);
+    h5::write(conn, "break_time", {breaks.break_time.size()}, breaks.break_time.data());
+    h5::write(conn, "seed", {breaks.seed.size()}, reinterpret_cast<const std::int8_t*>(breaks.seed.data()));
+  }
   H5Fclose(file_);
   file_ = H5I_INVALID_HID;
   MPI_Barrier(comm_);
@@ -314,6 +334,8 @@ void write_checkpoint(const std::string& path, const Checkpoint& c) {
     h5::write(g, "velocity", {n, 2}, &c.state.velocity.data()->x);
     h5::write(g, "reference", {n, 2}, &c.reference.data()->x);
     h5::write(g, "broken", {m}, reinterpret_cast<const std::int8_t*>(c.state.broken.data()));
+    const std::vector<double> break_step(c.state.break_step.begin(), c.state.break_step.end());  // exact below 2^53
+    h5::write(g, "break_step", {m}, break_step.data());
     h5::Handle s = h5::create_group(g, "series");
     std::vector<double> step(c.series.step.begin(), c.series.step.end()), broken(c.series.broken_bonds.begin(), c.series.broken_bonds.end());
     h5::write(s, "step", {k}, step.data());
@@ -349,6 +371,9 @@ Checkpoint read_checkpoint(const std::string& path) {
   c.state.velocity = vecs("velocity");
   c.reference = vecs("reference");
   for (auto b : h5::read_integers(g, "broken", path)) c.state.broken.push_back(static_cast<std::uint8_t>(b));
+  for (auto s : h5::read_doubles(g, "break_step", path)) c.state.break_step.push_back(static_cast<std::int64_t>(s));
+  if (c.state.break_step.size() != c.state.broken.size())
+    throw InputError(fmt::format("{}: /checkpoint/break_step does not match /checkpoint/broken", path));
   h5::Handle s = h5::open_group(g, "series", path);
   for (auto v : h5::read_doubles(s, "step", path)) c.series.step.push_back(static_cast<std::int64_t>(v));
   for (auto v : h5::read_doubles(s, "broken_bonds", path)) c.series.broken_bonds.push_back(static_cast<std::int64_t>(v));

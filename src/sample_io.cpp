@@ -39,8 +39,8 @@ void write_parameters(hid_t file, const Parameters& parameters) {
     std::visit([&](const auto& v) { h5::write_attribute(group, key, v); }, value);
 }
 
-void write_particles(hid_t file, const Network& net) {
-  h5::Handle group = h5::create_group(file, kParticles);
+void write_particles(hid_t file, const Network& net, const std::string& group_name) {
+  h5::Handle group = h5::create_group(file, group_name);
   h5::Handle box = h5::create_group(group, "box");
   h5::write_attribute(box, "dimension", std::int64_t{2});
   h5::write_attribute(box, "boundary", std::vector<std::string>{net.box.periodic[0] ? "periodic" : "none",
@@ -69,12 +69,8 @@ void write_sample(const std::string& path, const Network& net, const Parameters&
   });
 }
 
-Sample read_sample(const std::string& path) {
-  h5::Handle file = h5::open_file(path);
-  if (!h5::exists(file, "/h5md")) throw InputError(fmt::format("{}: no /h5md group: not an H5MD file", path));
-  const std::string particles = kParticles;
-  Sample s;
-  Network& net = s.network;
+Network read_network(hid_t file, const std::string& path, const std::string& particles) {
+  Network net;
 
   const auto pos_shape = h5::shape(file, particles + "/position", path);
   if (pos_shape.size() != 2 || pos_shape[1] != 2)
@@ -120,17 +116,30 @@ Sample read_sample(const std::string& path) {
     }
   }
   validate(net, path);
+  return net;
+}
 
+Parameters read_parameters(hid_t file, const std::string& path) {
+  Parameters parameters;
   if (h5::exists(file, "/parameters")) {
     h5::Handle params = h5::open_group(file, "/parameters", path);
     for (auto& [key, v] : h5::read_attributes(params)) {
       switch (v.kind) {
-        case h5::AttributeValue::Kind::real: s.parameters[key] = v.real; break;
-        case h5::AttributeValue::Kind::integer: s.parameters[key] = v.integer; break;
-        case h5::AttributeValue::Kind::text: s.parameters[key] = v.text; break;
+        case h5::AttributeValue::Kind::real: parameters[key] = v.real; break;
+        case h5::AttributeValue::Kind::integer: parameters[key] = v.integer; break;
+        case h5::AttributeValue::Kind::text: parameters[key] = v.text; break;
       }
     }
   }
+  return parameters;
+}
+
+Sample read_sample(const std::string& path) {
+  h5::Handle file = h5::open_file(path);
+  if (!h5::exists(file, "/h5md")) throw InputError(fmt::format("{}: no /h5md group: not an H5MD file", path));
+  Sample s;
+  s.network = read_network(file, path, kParticles);
+  s.parameters = read_parameters(file, path);
   return s;
 }
 

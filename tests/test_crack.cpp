@@ -65,13 +65,27 @@ TEST(Crack, SideBranchIsFoundAndMeasured) {
   EXPECT_EQ(r.outcome, CrackOutcome::through);
 }
 
-TEST(Crack, ArrestedCrackHasNoSteadyWindow) {
+TEST(Crack, StoppedCrackIsArrestedAndARunningOneCutShortIsAnError) {
   StraightCrack c(60.0, 1.0);
   for (std::size_t b = 0; b < c.net.bond_count(); ++b)
     if (c.when[b] > 30.0) c.when[b] = kIntact;
-  EXPECT_THROW(measure_crack(c.net, c.when, c.seed, 400.0, {}), InputError);
+  // Stopped at t = 30 of a run of 400: arrested, v = 0.
+  const CrackReport r = measure_crack(c.net, c.when, c.seed, 400.0, {});
+  EXPECT_EQ(r.outcome, CrackOutcome::arrested);
+  EXPECT_EQ(r.v, 0.0);
+  EXPECT_NEAR(r.tip_x_final, 60.0 + 30.0, 8.0);
+  EXPECT_LE(r.t_last_advance, 30.0);
+  // The same history in a run that ended at t = 32: the tip was still moving, no verdict.
+  EXPECT_THROW(measure_crack(c.net, c.when, c.seed, 32.0, {}), InputError);
   std::vector<std::uint8_t> no_seed(c.net.bond_count(), 0);
   EXPECT_THROW(measure_crack(c.net, c.when, no_seed, 400.0, {}), InputError);
+}
+
+TEST(Crack, SampleShorterThanTheTransientIsAnError) {
+  StraightCrack c(60.0, 1.0);
+  CrackOptions o;
+  o.transient_length = 1000.0;
+  EXPECT_THROW(measure_crack(c.net, c.when, c.seed, 400.0, o), InputError);
 }
 
 TEST(Crack, LineFitRecoversSlopeAndError) {

@@ -20,7 +20,8 @@ struct CrackOptions {
   double off_midline_distance = 4;  // a broken bond further than this from y_mid is off the midline (a)
   double transient_length = -1;     // tip advance left out at the start of the fit; < 0: W
   double end_margin = -1;           // tip positions this close to the end are left out; < 0: W/4
-  double smoothing_time = -1;       // window of the dL/dt regression; < 0: time to advance 5 a at v
+  double smoothing_time = -1;       // window of the dL/dt regression; < 0: time to advance 5 a at v (arrested: t_end / 20)
+  double arrest_fraction = 0.25;    // short of the end zone and no tip advance in this last fraction of the run: arrested
   double a = 4.0;                   // bond length, the unit of the default smoothing
   double eps = 5.0;                 // breaking length: L = eps * broken bonds
 };
@@ -45,9 +46,10 @@ struct CrackReport {
   // Steady window and linear fit of x_tip(t) over it.
   double window_t0 = 0, window_t1 = 0, window_x0 = 0, window_x1 = 0;
   int window_points = 0;
-  double v = 0, v_err = 0;
+  double v = 0, v_err = 0;  // 0 for an arrested crack
+  double tip_x_final = 0, t_last_advance = 0;  // where and when the main-crack tip last moved forward
   // L(t) and smoothed dL/dt on a uniform grid of step dt_grid.
-  double dt_grid = 0;
+  double dt_grid = 0, smoothing_time = 0;  // dL/dt: linear regression of L over a moving window of smoothing_time
   std::vector<double> time, length, length_rate;
   double length_rate_mean = 0, length_rate_rms = 0;  // over the steady window
   int broken_total = 0, broken_off_midline = 0, main_path_bonds = 0;
@@ -56,8 +58,14 @@ struct CrackReport {
 };
 
 // `break_time` has one entry per bond: the time it broke, kIntact if it never did; `seed` flags
-// the bonds cut to seed the crack (their break time is ignored). Throws InputError if there is
-// no seed, or the steady window holds too few tip points for a fit (the crack arrested early).
+// the bonds cut to seed the crack (their break time is ignored); t_end is when the run ended.
+// Outcome: `branched` if a branch off the main path reaches the end zone (the last end_margin of
+// the sample), else `through` if the main tip does, else `arrested`. A crack is arrested (v = 0,
+// the dL/dt statistics over [0, t_last_advance]) if its tip stays short of the end zone and has
+// not advanced in the last arrest_fraction * t_end of the run. Throws InputError if there is no
+// seed, if the steady window is empty (the sample is shorter than the transient plus the end
+// zone), if it holds fewer than 5 tip points of a crack that ran through (too short for the
+// transient), or if the crack was still advancing when the run ended short of the end zone.
 CrackReport measure_crack(const Network& reference, std::span<const double> break_time,
                           std::span<const std::uint8_t> seed, double t_end, const CrackOptions& options);
 

@@ -25,6 +25,8 @@ struct FractureConfig {
   double dt = 0.02;
   std::int64_t steps = 100000;
   double crack_length = -1.0;         // seed crack from x = 0; < 0: the grip separation W
+  double drive_speed = 0.0;           // driven start: midline bonds cut ahead of the seed at this speed (0: off)
+  double drive_length = 0.0;          // ... until the cut front is this far past the seed's end
   bool breaking = true;
   bool periodic_x = false;            // keep the sample's periodic x; default: free left and right ends
   bool relax = true;                  // static relaxation (breaking off) before the run

@@ -35,6 +35,7 @@ struct Observables {
 struct GlobalState {
   std::vector<Vec2> position, velocity;
   std::vector<std::uint8_t> broken;
+  std::vector<std::int64_t> break_step;  // per bond: the step whose break check broke it (0: broken at the start), -1 intact
   std::int64_t step = 0;
   double dissipated_per_dt = 0.0, removed = 0.0;  // accumulators (per-rank parts summed)
 };
@@ -55,7 +56,11 @@ public:
   void counted_broken(std::vector<std::int32_t>& index, std::vector<std::int8_t>& flag) const;
   // Collective: every rank holding a bond has the same broken flag (throws std::logic_error).
   void verify_break_consistency() const;
-  void restore(const GlobalState& state);  // positions, velocities, flags, step counter, accumulators
+  void restore(const GlobalState& state);  // positions, velocities, flags, break steps, step counter, accumulators
+  // Breaks the given (global) bonds now, between steps, as if their break check had fired at this
+  // step (the driven start). Bonds not held here or already broken are ignored. Every rank must
+  // pass the same list. The 3-body energy of their angles is not booked in removed_at_breaks.
+  void force_break(std::span<const std::int32_t> global_bonds);
 
   std::int64_t step_count() const { return step_; }
   double time() const { return static_cast<double>(step_) * params_.dt; }
@@ -76,6 +81,8 @@ private:
   BondKernel kernel_;
   AtomState state_;
   std::vector<double> fx_, fy_, dt_over_m_;
+  std::vector<std::int64_t> break_step_;  // per local bond, -1 intact
+  std::vector<std::int32_t> local_of_global_bond_;  // built by the first force_break (-1: not held)
   std::vector<double> bond_mid_x_;  // wrapped reference midpoint x of every local bond (tip position)
   bool forces_fresh_ = false;       // fx_/fy_ hold F(x, v) of the current state
   double dissipation_before_refresh_ = 0.0;

@@ -23,6 +23,18 @@ struct ObservableSeries {
   void truncate(std::size_t n);
 };
 
+// When each bond broke, written at the end of a run: /connectivity/break_time (float64 [M], the
+// time of the step whose break check broke the bond, +inf if intact; 0 for the seed),
+// /connectivity/seed (int8 [M], 1 = cut to seed the crack) and the unstrained strip the bond
+// indices and crack measurements refer to, /particles/reference/{position,grip,box}.
+struct BreakHistory {
+  const Network& reference;
+  std::vector<double> break_time;
+  std::vector<std::uint8_t> seed;
+};
+// Break times from break steps (-1: intact -> +inf).
+std::vector<double> break_times(const std::vector<std::int64_t>& break_step, double dt);
+
 class RunFile {
 public:
   // Collective. Creates <path>.partial, or (restart) reopens it (or a finished <path>) and drops
@@ -37,8 +49,9 @@ public:
   void flush();                                // collective: make the frames so far durable
   hsize_t frames() const { return frames_; }
   std::int64_t last_frame_step() const { return frame_step_.empty() ? -1 : frame_step_.back(); }
-  // Collective: writes the observables, closes, renames to `path`; rank 0 writes <stem>.xmf.
-  void finish(const ObservableSeries& series);
+  // Collective: writes the observables and the break history, closes, renames to `path`; rank 0
+  // writes <stem>.xmf.
+  void finish(const ObservableSeries& series, const BreakHistory& breaks);
   static std::string partial_name(const std::string& path) { return path + ".partial"; }
 
 private:

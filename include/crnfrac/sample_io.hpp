@@ -25,11 +25,16 @@ void write_sample(const std::string& path, const Network& net, const Parameters&
 
 // Throws InputError naming the file and the missing or malformed object.
 Sample read_sample(const std::string& path);
+// The pieces of read_sample: a network from <group>/{position,box,grip} and /connectivity/bonds
+// (a run file keeps its unstrained strip under /particles/reference), and /parameters.
+Network read_network(hid_t file, const std::string& path, const std::string& group = "/particles/network");
+Parameters read_parameters(hid_t file, const std::string& path);
 
 // H5MD pieces shared by every crnfrac file.
 void write_h5md_header(hid_t file);
 void write_parameters(hid_t file, const Parameters& parameters);
-void write_particles(hid_t file, const Network& net);  // /particles/network box, position, grip
+// <group> (default /particles/network): box, position, grip
+void write_particles(hid_t file, const Network& net, const std::string& group = "/particles/network");
 void write_bonds(hid_t file, const Network& net);      // /connectivity/bonds
 
 // Runs `write(file)` on a temporary HDF5 file and renames it to `path` when it returns.

@@ -15,5 +15,6 @@ void add_rings(CLI::App& app);
 void add_fracture(CLI::App& app);
 void add_bench(CLI::App& app);
 void add_resistance(CLI::App& app);
+void add_summary(CLI::App& app);
 
 }  // namespace crnfrac::cli

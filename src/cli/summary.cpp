@@ -1,0 +1,143 @@
+// crnfrac summary: the crack measurements of a finished fracture run (physics.md section 4,
+// docs/fracture.md "Crack measurements").
+#include <cmath>
+
+#include "cli/commands.hpp"
+#include "cli/common.hpp"
+#include "crnfrac/crack.hpp"
+#include "crnfrac/error.hpp"
+#include "crnfrac/h5.hpp"
+
+namespace crnfrac::cli {
+
+namespace {
+
+// A number for the JSON record, or null when it is unknown (never NaN).
+nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+std::string shown(double v, const char* format = "{:.4g}") {
+  return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : std::string("unknown");
+}
+
+struct RunRecord {
+  Network reference;
+  Parameters parameters;
+  std::vector<double> break_time;
+  std::vector<std::uint8_t> seed;
+  double t_end = 0;
+};
+
+RunRecord read_run(const std::string& path) {
+  h5::Handle file = h5::open_file(path);
+  for (const char* needed : {"/particles/reference/position", "/connectivity/break_time", "/connectivity/seed",
+                             "/particles/network/position/time", "/parameters"})
+    if (!h5::exists(file, needed))
+      throw InputError(fmt::format("{}: no {}: not the run file of a finished crnfrac fracture run", path, needed));
+  RunRecord r;
+  r.reference = read_network(file, path, "/particles/reference");
+  r.parameters = read_parameters(file, path);
+  r.break_time = h5::read_doubles(file, "/connectivity/break_time", path);
+  for (auto s : h5::read_integers(file, "/connectivity/seed", path)) r.seed.push_back(static_cast<std::uint8_t>(s != 0));
+  if (r.break_time.size() != r.reference.bond_count() || r.seed.size() != r.reference.bond_count())
+    throw InputError(fmt::format("{}: {} break times and {} seed flags for {} bonds", path, r.break_time.size(),
+                                 r.seed.size(), r.reference.bond_count()));
+  const auto times = h5::read_doubles(file, "/particles/network/position/time", path);
+  if (times.empty()) throw InputError(fmt::format("{}: no frames", path));
+  r.t_end = times.back();
+  return r;
+}
+
+}  // namespace
+
+void add_summary(CLI::App& app) {
+  auto* cmd = app.add_subcommand("summary", "crack measurements of a fracture run: v/c_R, dL/dt, branches, outcome");
+  struct Options {
+    std::string input;
+    bool json = false;
+    CrackOptions crack;
+  };
+  auto opt = std::make_shared<Options>();
+  add_input_file(cmd, opt->input, "run file of crnfrac fracture");
+  cmd->add_flag("--json", opt->json, "print a JSON record on stdout");
+  cmd->add_option("--transient", opt->crack.transient_length, "tip advance left out at the start of the fit (< 0: W)")
+      ->capture_default_str();
+  cmd->add_option("--end-margin", opt->crack.end_margin, "end zone left out of the fit (< 0: W/4)")->capture_default_str();
+  cmd->add_option("--smoothing-time", opt->crack.smoothing_time, "dL/dt regression window (< 0: time to advance 5 a at v)")
+      ->capture_default_str();
+  cmd->add_option("--arrest-fraction", opt->crack.arrest_fraction,
+                  "arrested: short of the end and no tip advance in this last fraction of the run")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 1.0));
+  cmd->callback([opt] {
+    const RunRecord run = read_run(opt->input);
+    const Parameters& p = run.parameters;
+    auto param = [&](const char* key) { return number_parameter(p, key).value_or(NAN); };
+    CrackOptions options = opt->crack;
+    const double a = param("a"), break_ratio = param("break_ratio");
+    if (!std::isfinite(a) || !std::isfinite(break_ratio))
+      throw InputError(opt->input + ": /parameters lacks a or break_ratio: not a crnfrac fracture run file");
+    options.a = a;
+    options.eps = a * break_ratio;
+    const CrackReport r = measure_crack(run.reference, run.break_time, run.seed, run.t_end, options);
+
+    const double delta = param("delta_resolved"), delta_G = param("delta_G"), c_R = param("c_R");
+    const double ratio = delta / delta_G;  // NaN (shown as unknown / null) without Delta_G
+    const double v_cR = r.v / c_R, v_err_cR = r.v_err / c_R;
+    const bool moving = r.outcome != CrackOutcome::arrested && r.v > 0;
+    const double dLdt_v = moving ? r.length_rate_mean / r.v : NAN;
+    const double off_fraction = r.broken_total ? static_cast<double>(r.broken_off_midline) / r.broken_total : 0.0;
+    const double longest = r.branches.empty() ? 0.0 : r.branches.front().length;
+    const bool macro = r.outcome == CrackOutcome::branched;
+    nlohmann::json lengths = nlohmann::json::array();
+    for (const Branch& b : r.branches) lengths.push_back(b.length);
+
+    if (opt->json) {
+      print_json({{"input", opt->input},
+                  {"delta_ratio", number_or_null(ratio)},
+                  {"delta", number_or_null(delta)},
+                  {"delta_G", number_or_null(delta_G)},
+                  {"eta", number_or_null(param("eta"))},
+                  {"dt", number_or_null(param("dt"))},
+                  {"c_R", number_or_null(c_R)},
+                  {"t_end", run.t_end},
+                  {"v", r.v},
+                  {"v_err", r.v_err},
+                  {"v_over_cR", number_or_null(v_cR)},
+                  {"v_over_cR_err", number_or_null(v_err_cR)},
+                  {"window", {{"t0", r.window_t0}, {"t1", r.window_t1}, {"x0", r.window_x0}, {"x1", r.window_x1},
+                              {"tip_points", r.window_points}}},
+                  {"tip_x_final", r.tip_x_final},
+                  {"t_last_advance", r.t_last_advance},
+                  {"dLdt_mean", r.length_rate_mean},
+                  {"dLdt_over_cR", number_or_null(r.length_rate_mean / c_R)},
+                  {"dLdt_rms_over_cR", number_or_null(r.length_rate_rms / c_R)},
+                  {"dLdt_over_v", number_or_null(dLdt_v)},
+                  {"smoothing_time", r.smoothing_time},
+                  {"broken_bonds", r.broken_total},
+                  {"main_path_bonds", r.main_path_bonds},
+                  {"off_midline_bonds", r.broken_off_midline},
+                  {"off_midline_fraction", off_fraction},
+                  {"branches", {{"count", r.branches.size()}, {"lengths", lengths}, {"longest", longest},
+                                {"macro_reaches_end", macro}}},
+                  {"outcome", to_string(r.outcome)}});
+      return;
+    }
+    say("{}: outcome {}\n", opt->input, to_string(r.outcome));
+    say("  Delta/Delta_G = {} (Delta = {}, Delta_G = {}), eta = {}, dt = {}, c_R = {}\n", shown(ratio), shown(delta),
+        shown(delta_G), shown(param("eta")), shown(param("dt")), shown(c_R));
+    if (r.outcome == CrackOutcome::arrested)
+      say("  arrested: the tip stopped at x = {:.4g} at t = {:.4g} (run ended at t = {:.4g}); v = 0\n", r.tip_x_final,
+          r.t_last_advance, run.t_end);
+    else
+      say("  v/c_R = {} +- {} (v = {:.4g} +- {:.2g}); steady window t = {:.4g}..{:.4g}, x = {:.4g}..{:.4g} ({} tip points)\n",
+          shown(v_cR), shown(v_err_cR, "{:.2g}"), r.v, r.v_err, r.window_t0, r.window_t1, r.window_x0, r.window_x1,
+          r.window_points);
+    say("  dL/dt / c_R: mean {}, RMS {} (moving regression over {:.4g}); (dL/dt)/v = {} (straight zigzag: 0.722)\n",
+        shown(r.length_rate_mean / c_R), shown(r.length_rate_rms / c_R), r.smoothing_time, shown(dLdt_v));
+    say("  broken bonds {} (main path {}, off the midline {} = {:.3g}); branches {}, longest {:.4g}, macro-branch to the end: {}\n",
+        r.broken_total, r.main_path_bonds, r.broken_off_midline, off_fraction, r.branches.size(), longest,
+        macro ? "yes" : "no");
+  });
+}
+
+}  // namespace crnfrac::cli
