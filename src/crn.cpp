@@ -359,6 +359,7 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
   SwitchMonteCarlo mc(net, model, options);
   const auto global_every = std::max<std::int64_t>(1, std::llround(options.global_relax_every * static_cast<double>(n)));
   double energy = mc.energy();  // for progress lines only
+  double global_cpu = 0.0;       // CPU time of the periodic global relaxations (this session)
 
   auto seconds = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
   double next_progress = run.progress_seconds, next_checkpoint = run.checkpoint_seconds;
@@ -410,7 +411,9 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
         ++window_accepts;
         energy += a.delta_energy;
         if (++k.since_global >= global_every) {
+          const std::clock_t before = std::clock();
           energy = mc.relax_globally();
+          global_cpu += static_cast<double>(std::clock() - before) / CLOCKS_PER_SEC;
           k.since_global = 0;
           ++k.global_relaxations;
         }
@@ -456,6 +459,7 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
   f["final_max_force"] = final_relax.max_force;
   result.mc_seconds = mc_seconds;
   result.mc_cpu_seconds = mc_cpu_seconds;
+  result.global_relax_cpu_seconds = global_cpu;
   result.seconds = seconds();
   result.cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
   return result;

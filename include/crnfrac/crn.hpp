@@ -53,6 +53,7 @@ struct CrnResult {
   Network torus;         // relaxed with its box at zero stress
   Parameters figures;    // counters, for /parameters (no timings: the file must not depend on them)
   double mc_seconds = 0.0, mc_cpu_seconds = 0.0;  // Monte Carlo part: wall and CPU time
+  double global_relax_cpu_seconds = 0.0;          // of which periodic global relaxations
   double seconds = 0.0, cpu_seconds = 0.0;        // including the final relaxation
 };
 

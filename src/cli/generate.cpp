@@ -144,10 +144,13 @@ void add_generate(CLI::App& app) {
                    out.box.length.y, quality.fraction(5), quality.fraction(6), quality.fraction(7),
                    quality.rms_angle_deviation_deg);
         const auto attempts = std::get<std::int64_t>(params["attempts"]);
-        fmt::print(stderr, "timing: monte carlo {:.1f} s wall, {:.1f} s cpu, {} attempts, {:.0f} attempts/s wall, "
-                   "{:.1f} us/attempt cpu; generation {:.1f} s wall, {:.1f} s cpu\n", result.mc_seconds,
-                   result.mc_cpu_seconds, attempts, attempts / std::max(result.mc_seconds, 1e-9),
-                   1e6 * result.mc_cpu_seconds / std::max<double>(attempts, 1), result.seconds, result.cpu_seconds);
+        const double local_cpu = result.mc_cpu_seconds - result.global_relax_cpu_seconds;
+        fmt::print(stderr, "timing: monte carlo {:.1f} s wall, {:.1f} s cpu ({:.1f} s in global relaxations), {} attempts, "
+                   "{:.0f} attempts/s wall, {:.1f} us/attempt cpu ({:.1f} without global relaxations); "
+                   "generation {:.1f} s wall, {:.1f} s cpu\n", result.mc_seconds, result.mc_cpu_seconds,
+                   result.global_relax_cpu_seconds, attempts, attempts / std::max(result.mc_seconds, 1e-9),
+                   1e6 * result.mc_cpu_seconds / std::max<double>(attempts, 1),
+                   1e6 * local_cpu / std::max<double>(attempts, 1), result.seconds, result.cpu_seconds);
       } catch (const InputError& e) {
         error = e.what();
       }
