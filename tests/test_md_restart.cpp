@@ -3,6 +3,7 @@
 // the run file holds every frame once.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 
@@ -46,6 +47,7 @@ TEST(MdRestart, ContinuedRunIsBitwiseTheUninterruptedOne) {
   EXPECT_EQ(0, std::memcmp(whole.state.position.data(), resumed.state.position.data(), whole.state.position.size() * sizeof(Vec2)));
   EXPECT_EQ(0, std::memcmp(whole.state.velocity.data(), resumed.state.velocity.data(), whole.state.velocity.size() * sizeof(Vec2)));
   EXPECT_EQ(whole.state.broken, resumed.state.broken);
+  EXPECT_EQ(whole.state.break_step, resumed.state.break_step);
   EXPECT_EQ(whole.final.broken_bonds, resumed.final.broken_bonds);
 
   MPI_Barrier(MPI_COMM_WORLD);
@@ -58,6 +60,11 @@ TEST(MdRestart, ContinuedRunIsBitwiseTheUninterruptedOne) {
               h5::read_doubles(b, "/particles/network/position/value", "part.h5"));
     EXPECT_EQ(h5::read_integers(a, "/observables/broken_bonds/step", "whole.h5"),
               h5::read_integers(b, "/observables/broken_bonds/step", "part.h5"));
+    const auto times_a = h5::read_doubles(a, "/connectivity/break_time", "whole.h5");
+    EXPECT_EQ(times_a, h5::read_doubles(b, "/connectivity/break_time", "part.h5"));
+    EXPECT_EQ(h5::read_integers(a, "/connectivity/seed", "whole.h5"), h5::read_integers(b, "/connectivity/seed", "part.h5"));
+    // breaks after the checkpoint (step 400) are in the resumed file
+    EXPECT_TRUE(std::any_of(times_a.begin(), times_a.end(), [](double t) { return t > 400 * 0.03 && t < 1e300; }));
     EXPECT_FALSE(std::filesystem::exists("part.h5.partial"));
   }
 }

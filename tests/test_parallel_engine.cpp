@@ -55,6 +55,7 @@ TEST(ParallelEngine, BitwiseIndependentOfRankCount) {
     EXPECT_TRUE(bitwise_equal(serial.position, distributed.position));
     EXPECT_TRUE(bitwise_equal(serial.velocity, distributed.velocity));
     EXPECT_EQ(serial.broken, distributed.broken);
+    EXPECT_EQ(serial.break_step, distributed.break_step);  // every bond broke in the same step
     ok = !::testing::Test::HasFailure();
   }
   MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);

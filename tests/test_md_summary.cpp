@@ -1,0 +1,107 @@
+// Crack measurements of real fracture runs, read back from the run file: a crack running at
+// 3 Delta_G in a honeycomb strip goes straight along the zigzag midline, so dL/dt = 0.722 v
+// (physics.md section 4), and a driven start cuts the midline bonds on its schedule, after
+// which a crack at Delta_G stops.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "crnfrac/crack.hpp"
+#include "crnfrac/fracture.hpp"
+#include "crnfrac/h5.hpp"
+#include "crnfrac/parallel.hpp"
+#include "engine_test_support.hpp"
+
+namespace crnfrac {
+namespace {
+
+FractureConfig strip_config(double delta_ratio, std::int64_t steps) {
+  FractureConfig c;
+  c.sample = "in-memory honeycomb 42 x 64";
+  c.delta_ratio = delta_ratio;
+  c.eta = 1.5;
+  c.dt = 0.02;
+  c.steps = steps;
+  c.snapshot_every = 0;
+  c.checkpoint_every = 0;
+  c.progress_every = 0;
+  return c;
+}
+
+struct ReadBack {
+  Network reference;
+  std::vector<double> break_time;
+  std::vector<std::uint8_t> seed;
+  double t_end = 0;
+};
+
+ReadBack read_back(const std::string& path) {
+  h5::Handle file = h5::open_file(path);
+  ReadBack r;
+  r.reference = read_network(file, path, "/particles/reference");
+  r.break_time = h5::read_doubles(file, "/connectivity/break_time", path);
+  for (auto s : h5::read_integers(file, "/connectivity/seed", path)) r.seed.push_back(static_cast<std::uint8_t>(s));
+  r.t_end = h5::read_doubles(file, "/particles/network/position/time", path).back();
+  return r;
+}
+
+TEST(MdSummary, RunningHoneycombCrackIsStraightAtZigzagSurfaceRate) {
+  Sample sample;
+  sample.network = testing::honeycomb(42, 64, false);
+  const auto moduli = honeycomb_elastic(Model{});
+  const FractureResult run = run_fracture(strip_config(3.0, 20000), sample, moduli, "running.h5", false, MPI_COMM_WORLD);
+  EXPECT_TRUE(run.tip_reached_end);
+  MPI_Barrier(MPI_COMM_WORLD);
+  if (!is_root()) return;
+  const ReadBack r = read_back("running.h5");
+  ASSERT_EQ(r.break_time.size(), r.reference.bond_count());
+  // The file's break times are the engine's break steps.
+  for (std::size_t b = 0; b < r.break_time.size(); ++b)
+    ASSERT_EQ(std::isinf(r.break_time[b]), run.state.break_step[b] < 0) << "bond " << b;
+  CrackOptions options;
+  const CrackReport c = measure_crack(r.reference, r.break_time, r.seed, r.t_end, options);
+  const double v_cR = c.v / run.c_R;
+  std::printf("v/c_R = %.4f +- %.4f, (dL/dt)/v = %.4f, broken %d, off midline %d\n", v_cR, c.v_err / run.c_R,
+              c.length_rate_mean / c.v, c.broken_total, c.broken_off_midline);
+  EXPECT_EQ(c.outcome, CrackOutcome::through);
+  EXPECT_GT(v_cR, 0.3);
+  EXPECT_LT(v_cR, 1.5);
+  EXPECT_NEAR(c.length_rate_mean / c.v, 1.25 / std::sqrt(3.0), 0.1 * 1.25 / std::sqrt(3.0));
+  EXPECT_EQ(c.broken_off_midline, 0);
+  EXPECT_TRUE(c.branches.empty());
+}
+
+TEST(MdSummary, DrivenStartCutsTheMidlineOnScheduleThenTheCrackArrestsAtDeltaG) {
+  Sample sample;
+  sample.network = testing::honeycomb(42, 64, false);
+  const auto moduli = honeycomb_elastic(Model{});
+  FractureConfig config = strip_config(1.0, 5000);
+  config.drive_speed = 1.0;
+  config.drive_length = 40.0;
+  const FractureResult run = run_fracture(config, sample, moduli, "driven.h5", false, MPI_COMM_WORLD);
+  MPI_Barrier(MPI_COMM_WORLD);
+  if (!is_root()) return;
+  const ReadBack r = read_back("driven.h5");
+  const auto [bottom, top] = grip_levels(r.reference, "strip");
+  const double W = top - bottom, y_mid = 0.5 * (bottom + top);
+  int driven = 0;
+  for (std::size_t b = 0; b < r.reference.bond_count(); ++b) {
+    const Vec2 p0 = r.reference.position[r.reference.bonds[b][0]], d = r.reference.bond_vector(b);
+    const double x = p0.x + 0.5 * d.x;
+    const bool crosses = std::min(p0.y, p0.y + d.y) < y_mid && std::max(p0.y, p0.y + d.y) > y_mid;
+    if (!crosses || r.seed[b]) continue;
+    const double due = (x - W) / config.drive_speed;  // when the front crack_length + v t passes it
+    if (due < 0 || due >= config.drive_length / config.drive_speed - config.dt) continue;
+    // cut at the first step whose time puts the front past it (unless it broke by itself earlier)
+    EXPECT_LE(r.break_time[b], due + config.dt + 1e-9) << "bond at x = " << x;
+    driven += r.break_time[b] > due;
+  }
+  EXPECT_GE(driven, 4);
+  const CrackReport c = measure_crack(r.reference, r.break_time, r.seed, r.t_end, CrackOptions{});
+  EXPECT_EQ(c.outcome, CrackOutcome::arrested);
+  EXPECT_EQ(c.v, 0.0);
+  EXPECT_LT(c.tip_x_final, W + config.drive_length + 3 * config.model.a);
+}
+
+}  // namespace
+}  // namespace crnfrac
