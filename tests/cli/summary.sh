@@ -1,0 +1,68 @@
+#!/usr/bin/env bash
+# crnfrac fracture + summary end to end at 2 ranks: a crack running at 3 Delta_G in a 42 x 64
+# honeycomb strip runs through, straight, at dL/dt = 0.722 v; a driven start at Delta_G arrests
+# (a record, exit 0); bad input (not a run file, no seed, a window shorter than the transient, a
+# run cut short while the crack still ran) gives one "crnfrac: error:" line and exit status 2.
+set -euo pipefail
+: "${CRNFRAC:?set CRNFRAC to the crnfrac binary}"
+mpirun=(mpirun -n 2 --oversubscribe)
+py=/usr/bin/python3
+failures=0
+fail() { echo "FAIL $1"; failures=$((failures + 1)); }
+
+"$CRNFRAC" lattice --width 42 --length 64 -o strip.h5 >/dev/null
+common=(--set sample=strip.h5 --set eta=1.5 --set dt=0.02 --set progress_every=0 --set snapshot_every=0 --set checkpoint_every=0)
+
+"${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" --set delta_ratio=3 --set steps=20000 -o run.h5 2>fracture.txt >/dev/null
+"$CRNFRAC" summary run.h5 --json >summary.json
+"$CRNFRAC" summary run.h5 >summary.txt || fail "text summary"
+if grep -qi nan summary.json summary.txt; then fail "NaN printed"; fi
+if $py - summary.json <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+for key in ("delta_ratio", "eta", "dt", "v_over_cR", "v_over_cR_err", "dLdt_over_v", "dLdt_rms_over_cR", "branches", "outcome"):
+    assert key in r, key
+print(f"  v/c_R = {r['v_over_cR']:.4f} +- {r['v_over_cR_err']:.4f}, (dL/dt)/v = {r['dLdt_over_v']:.4f}, "
+      f"dL/dt RMS/c_R = {r['dLdt_rms_over_cR']:.4f}, outcome {r['outcome']}")
+assert r["outcome"] == "through", r["outcome"]
+assert abs(r["delta_ratio"] - 3) < 1e-12
+assert 0.3 < r["v_over_cR"] < 1.5
+assert abs(r["dLdt_over_v"] / 0.7217 - 1) < 0.1
+assert r["off_midline_bonds"] == 0 and r["branches"]["count"] == 0
+PY
+then echo "ok   running crack"; else fail "running crack summary"; cat summary.json; fi
+
+# A driven start at Delta_G: the crack is cut 40 ahead, then stops: outcome arrested, v = 0.
+"${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" --set delta_ratio=1 --set steps=5000 --set drive_speed=1 \
+  --set drive_length=40 -o arrested.h5 2>/dev/null >/dev/null
+if "$CRNFRAC" summary arrested.h5 --json >arrested.json && $py - arrested.json <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["outcome"] == "arrested" and r["v_over_cR"] == 0 and r["dLdt_over_v"] is None, r
+PY
+then echo "ok   arrested crack"; else fail "arrested crack"; cat arrested.json; fi
+
+# expect_bad NAME NEEDLE FILE [OPTIONS...]
+expect_bad() {
+  local name=$1 needle=$2
+  shift 2
+  local status=0
+  "$CRNFRAC" summary "$@" >stdout.txt 2>stderr.txt || status=$?
+  local problem="" errors
+  errors=$(grep -c '^crnfrac: error:' stderr.txt || true)
+  [[ $status == 2 ]] || problem+=" exit status $status (want 2);"
+  [[ $errors == 1 ]] || problem+=" $errors error lines (want 1);"
+  grep -qF -- "$needle" stderr.txt || problem+=" stderr does not name '$needle';"
+  if grep -qi nan stdout.txt; then problem+=" NaN printed;"; fi
+  if [[ -n $problem ]]; then fail "$name:$problem"; sed 's/^/    stderr: /' stderr.txt; else echo "ok   $name: $(cat stderr.txt)"; fi
+}
+
+"${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" --set delta_ratio=3 --set steps=200 --set crack_length=0 -o noseed.h5 2>/dev/null >/dev/null
+"${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" --set delta_ratio=3 --set steps=3000 -o cut_short.h5 2>/dev/null >/dev/null
+
+expect_bad "missing file" "nothere.h5" nothere.h5
+expect_bad "a sample, not a run" "not the run file of a finished crnfrac fracture run" strip.h5
+expect_bad "no seed crack" "no seed crack" noseed.h5
+expect_bad "window shorter than the transient" "the sample is too short" run.h5 --transient 1000
+expect_bad "crack still running at the end" "still advancing" cut_short.h5
+exit $((failures > 0))
