@@ -457,7 +457,20 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   dyn.verify_break_consistency();
   const double loop = MPI_Wtime() - loop_start;
   result.state = dyn.gather_state();
-  file.finish(series, BreakHistory{net, break_times(result.state.break_step, config.dt), seed});
+  BreakHistory history{net, break_times(result.state.break_step, config.dt), seed, config.dt};
+  // The crack measurements go into the run file too when the run is measurable (the same on
+  // every rank: a pure function of the gathered break times).
+  std::optional<CrackReport> crack;
+  try {
+    CrackOptions options;
+    options.a = model.a;
+    options.eps = model.eps();
+    crack = measure_crack(net, history.break_time, seed, dyn.time(), options);
+    history.crack = &*crack;
+  } catch (const InputError& e) {
+    say(fmt::format("no crack measurements in the run file: {}\n", e.what()));
+  }
+  file.finish(series, history);
 
   result.steps_run = dyn.step_count() - first_step;
   result.seconds = loop;

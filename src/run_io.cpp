@@ -8,6 +8,7 @@
 #include <limits>
 #include <optional>
 #include <stdexcept>
+#include <type_traits>
 
 #include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
@@ -18,7 +19,7 @@ namespace {
 
 constexpr const char* kPosition = "/particles/network/position";
 constexpr const char* kBroken = "/connectivity/broken";
-constexpr const char* kIntact = "/connectivity/intact_bonds";
+constexpr const char* kIntactBonds = "/connectivity/intact_bonds";
 constexpr const char* kReference = "/particles/reference";
 constexpr const char* kBreakTime = "/connectivity/break_time";
 constexpr const char* kSeed = "/connectivity/seed";
@@ -101,6 +102,25 @@ void write_element(hid_t set, hid_t mem_type, hsize_t index, T value, bool root)
   check(H5Dwrite(set, mem_type, mem, space, dxpl, &value), "write series element");
 }
 
+// /observables/<name>/{step,time,value}, the same arrays on every rank (H5S_ALL writes).
+template <typename T>
+void write_observable(hid_t file, const std::string& name, const std::vector<std::int64_t>& step,
+                      const std::vector<double>& time, const std::vector<T>& value) {
+  const hsize_t n = step.size();
+  h5::Handle g = h5::create_group(file, "/observables/" + name);
+  auto put_int = [&](const char* dataset, const std::vector<std::int64_t>& v) {
+    auto space = check(H5Screate_simple(1, &n, nullptr), "dataspace", H5Sclose);
+    auto set = check(H5Dcreate2(g, dataset, H5T_STD_I64LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create", H5Dclose);
+    check(H5Dwrite(set, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), "write observable");
+  };
+  put_int("step", step);
+  h5::write(g, "time", {n}, time.data());
+  if constexpr (std::is_same_v<T, double>)
+    h5::write(g, "value", {n}, value.data());
+  else
+    put_int("value", value);
+}
+
 std::string xdmf_name(const std::string& path) {
   std::filesystem::path p(path);
   return (p.parent_path() / p.stem()).string() + ".xmf";
@@ -136,7 +156,7 @@ void write_xdmf(const std::string& path, std::size_t atoms, std::size_t bonds, c
                        "     </Topology>\n{}"
                        "     <Attribute Name=\"broken\" Center=\"Cell\" AttributeType=\"Scalar\">\n{}     </Attribute>\n"
                        "    </Grid>\n   </Grid>\n",
-                       bonds, slab(std::string(kIntact) + "/value", f, bonds, 2, "Int", 4), geometry,
+                       bonds, slab(std::string(kIntactBonds) + "/value", f, bonds, 2, "Int", 4), geometry,
                        slab(std::string(kBroken) + "/value", f, bonds, 0, "Int", 1));
   }
   xml += "  </Grid>\n </Domain>\n</Xdmf>\n";
@@ -202,7 +222,7 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
     frame_time_.assign(times.begin(), times.begin() + frames);
     for (const std::string& name : {std::string(kPosition) + "/value", std::string(kPosition) + "/step",
                                    std::string(kPosition) + "/time", std::string(kBroken) + "/value",
-                                   std::string(kIntact) + "/value"})
+                                   std::string(kIntactBonds) + "/value"})
       extend(file_, name, frames);
     return;
   }
@@ -226,12 +246,12 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
   create_series(file_, std::string(kPosition) + "/time", H5T_IEEE_F64LE, {});
   write_bonds(file_, net);
   create_series(file_, std::string(kBroken) + "/value", H5T_STD_I8LE, {net.bond_count()});
-  create_series(file_, std::string(kIntact) + "/value", H5T_STD_I32LE, {net.bond_count(), 2});
-  for (const char* group : {kBroken, kIntact})
+  create_series(file_, std::string(kIntactBonds) + "/value", H5T_STD_I32LE, {net.bond_count(), 2});
+  for (const char* group : {kBroken, kIntactBonds})
     for (const char* t : {"step", "time"})
       check(H5Lcreate_hard(file_, fmt::format("{}/{}", kPosition, t).c_str(), file_, fmt::format("{}/{}", group, t).c_str(),
                            H5P_DEFAULT, H5P_DEFAULT), "link step/time");
-  for (const char* group : {kBroken, kIntact}) {
+  for (const char* group : {kBroken, kIntactBonds}) {
     h5::Handle g = h5::open_group(file_, group, partial);
     h5::write_reference_attribute(g, "particles_group", file_, "/particles/network");
   }
@@ -261,7 +281,7 @@ void RunFile::write_frame(const Dynamics& dyn) {
     ends[2 * k] = b[0];
     ends[2 * k + 1] = flags[k] ? b[0] : b[1];
   }
-  write_rows(extend(file_, std::string(kIntact) + "/value", f + 1), H5T_NATIVE_INT32, f, rows, ends.data(), 2);
+  write_rows(extend(file_, std::string(kIntactBonds) + "/value", f + 1), H5T_NATIVE_INT32, f, rows, ends.data(), 2);
   frame_step_.push_back(dyn.step_count());
   frame_time_.push_back(dyn.time());
   frames_ = f + 1;
@@ -277,26 +297,29 @@ std::vector<double> break_times(const std::vector<std::int64_t>& break_step, dou
 }
 
 void RunFile::finish(const ObservableSeries& s, const BreakHistory& breaks) {
-  const hsize_t n = s.size();
-  auto write_group = [&](const std::string& name, const std::vector<double>* real, const std::vector<std::int64_t>* integer) {
-    h5::Handle g = h5::create_group(file_, "/observables/" + name);
-    auto put_int = [&](const char* dataset, const std::vector<std::int64_t>& v) {
-      auto space = check(H5Screate_simple(1, &n, nullptr), "dataspace", H5Sclose);
-      auto set = check(H5Dcreate2(g, dataset, H5T_STD_I64LE, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), "create", H5Dclose);
-      check(H5Dwrite(set, H5T_NATIVE_INT64, H5S_ALL, H5S_ALL, H5P_DEFAULT, v.data()), "write observable");
-    };
-    put_int("step", s.step);
-    h5::write(g, "time", {n}, s.time.data());
-    if (real) h5::write(g, "value", {n}, real->data());
-    if (integer) put_int("value", *integer);
-  };
-  write_group("total_energy", &s.total, nullptr);
-  write_group("kinetic_energy", &s.kinetic, nullptr);
-  write_group("potential_energy", &s.potential, nullptr);
-  write_group("dissipated_energy", &s.dissipated, nullptr);
-  write_group("removed_at_breaks_energy", &s.removed_at_breaks, nullptr);
-  write_group("broken_bonds", nullptr, &s.broken_bonds);
-  write_group("crack_tip_x", &s.tip_x, nullptr);
+  write_observable(file_, "total_energy", s.step, s.time, s.total);
+  write_observable(file_, "kinetic_energy", s.step, s.time, s.kinetic);
+  write_observable(file_, "potential_energy", s.step, s.time, s.potential);
+  write_observable(file_, "dissipated_energy", s.step, s.time, s.dissipated);
+  write_observable(file_, "removed_at_breaks_energy", s.step, s.time, s.removed_at_breaks);
+  write_observable(file_, "broken_bonds", s.step, s.time, s.broken_bonds);
+  write_observable(file_, "crack_tip_x", s.step, s.time, s.tip_x);
+  if (const CrackReport* c = breaks.crack) {
+    std::vector<std::int64_t> step;
+    std::vector<double> time, x, y;
+    for (const TipPoint& p : c->tip) {
+      step.push_back(std::llround(p.t / breaks.dt));
+      time.push_back(p.t), x.push_back(p.x), y.push_back(p.y);
+    }
+    write_observable(file_, "main_crack_tip_x", step, time, x);
+    write_observable(file_, "main_crack_tip_y", step, time, y);
+    step.clear();
+    for (double t : c->time) step.push_back(std::llround(t / breaks.dt));
+    write_observable(file_, "fracture_length", step, c->time, c->length);
+    write_observable(file_, "fracture_length_rate", step, c->time, c->length_rate);
+    h5::Handle g = h5::open_group(file_, "/observables/fracture_length_rate", path_);
+    h5::write_attribute(g, "smoothing_time", c->smoothing_time);
+  }
   // (every rank passes the same arrays, as for the observables)
   write_particles(file_, breaks.reference, kReference);
   {

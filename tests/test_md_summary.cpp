@@ -61,6 +61,13 @@ TEST(MdSummary, RunningHoneycombCrackIsStraightAtZigzagSurfaceRate) {
   CrackOptions options;
   const CrackReport c = measure_crack(r.reference, r.break_time, r.seed, r.t_end, options);
   const double v_cR = c.v / run.c_R;
+  {  // the run wrote the same measurement under /observables
+    h5::Handle file = h5::open_file("running.h5");
+    const auto tip = h5::read_doubles(file, "/observables/main_crack_tip_x/value", "running.h5");
+    ASSERT_EQ(tip.size(), c.tip.size());
+    EXPECT_EQ(tip.back(), c.tip.back().x);
+    EXPECT_EQ(h5::read_doubles(file, "/observables/fracture_length_rate/value", "running.h5"), c.length_rate);
+  }
   std::printf("v/c_R = %.4f +- %.4f, (dL/dt)/v = %.4f, broken %d, off midline %d\n", v_cR, c.v_err / run.c_R,
               c.length_rate_mean / c.v, c.broken_total, c.broken_off_midline);
   EXPECT_EQ(c.outcome, CrackOutcome::through);

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "crnfrac/crack.hpp"
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/sample_io.hpp"
 
@@ -27,10 +28,15 @@ struct ObservableSeries {
 // time of the step whose break check broke the bond, +inf if intact; 0 for the seed),
 // /connectivity/seed (int8 [M], 1 = cut to seed the crack) and the unstrained strip the bond
 // indices and crack measurements refer to, /particles/reference/{position,grip,box}.
+// With a crack measurement (measure_crack of this history; absent if the run is not measurable)
+// also /observables/{main_crack_tip_x, main_crack_tip_y} (at each tip advance),
+// {fracture_length, fracture_length_rate} (uniform grid; the rate's smoothing_time attribute).
 struct BreakHistory {
   const Network& reference;
   std::vector<double> break_time;
   std::vector<std::uint8_t> seed;
+  double dt = 0;                       // to give the measured series their steps
+  const CrackReport* crack = nullptr;
 };
 // Break times from break steps (-1: intact -> +inf).
 std::vector<double> break_times(const std::vector<std::int64_t>& break_step, double dt);

@@ -133,7 +133,7 @@ void add_summary(CLI::App& app) {
           shown(v_cR), shown(v_err_cR, "{:.2g}"), r.v, r.v_err, r.window_t0, r.window_t1, r.window_x0, r.window_x1,
           r.window_points);
     say("  dL/dt / c_R: mean {}, RMS {} (moving regression over {:.4g}); (dL/dt)/v = {} (straight zigzag: 0.722)\n",
-        shown(r.length_rate_mean / c_R), shown(r.length_rate_rms / c_R), r.smoothing_time, shown(dLdt_v));
+        shown(r.length_rate_mean / c_R), shown(r.length_rate_rms / c_R), r.smoothing_time, moving ? shown(dLdt_v) : std::string("n/a (arrested)"));
     say("  broken bonds {} (main path {}, off the midline {} = {:.3g}); branches {}, longest {:.4g}, macro-branch to the end: {}\n",
         r.broken_total, r.main_path_bonds, r.broken_off_midline, off_fraction, r.branches.size(), longest,
         macro ? "yes" : "no");
