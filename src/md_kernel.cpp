@@ -2,8 +2,17 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace crnfrac {
+namespace {
+
+// Index of the slot pair (k, l), k < l, among the pairs (0,1), (0,2), ..., (1,2), ... of `slots`.
+constexpr std::size_t pair_index(std::size_t k, std::size_t l, std::size_t slots) {
+  return k * slots - k * (k + 1) / 2 + (l - k - 1);
+}
+
+}  // namespace
 
 BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angles, const LocalDomain& domain,
                        const KernelParams& params, std::span<const std::uint8_t> broken)
@@ -29,11 +38,13 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
     live_[b] = broken_[b] ? 0.0 : 1.0;
     bond_counted_[b] = i0_[b] < owned;
   }
-  dx_.resize(nb); dy_.resize(nb); inv_r_.resize(nb);
+  // per-bond arrays of a call, with the dummy bond at [nb]: broken, unit length, at rest
+  dx_.assign(nb + 1, 0.0); dy_.assign(nb + 1, 0.0); inv_r_.assign(nb + 1, 1.0);
+  dx_[nb] = 1.0;
+  live_.push_back(0.0);
+  bond_f_.assign(nb + 1, 0.0);
   bond_work_.assign(nb, 0.0);
-  if (p_.damp_angles) { dvx_.resize(nb); dvy_.resize(nb); }
-  bond_fx_.assign(nb + 1, 0.0);
-  bond_fy_.assign(nb + 1, 0.0);
+  if (p_.damp_angles) { dvx_.assign(nb + 1, 0.0); dvy_.assign(nb + 1, 0.0); }
 
   const std::size_t na = domain.global_angle.size();
   bond1_.resize(na); bond2_.resize(na); sign1_.resize(na); sign2_.resize(na); angle_counted_.resize(na);
@@ -45,46 +56,57 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
     sign2_[a] = net.bonds[g.bond2][0] == g.vertex ? 1 : -1;
     angle_counted_[a] = local_atom[g.vertex] < owned;
   }
-  angle_f_x_.assign(2 * (na + 1), 0.0);  // end1 at [a], end2 at [na + 1 + a], zeros at [na] and [2 na + 1]
-  angle_f_y_.assign(2 * (na + 1), 0.0);
-  if (p_.damp_angles) angle_work_.assign(na, 0.0);
 
-  // Slot counts are global maxima (every rank pads every atom alike, so even the sign of a zero
-  // force is rank-independent).
-  std::vector<int> degree(net.atom_count(), 0), end_roles(net.atom_count(), 0), vertex_roles(net.atom_count(), 0);
-  for (const Bond& b : net.bonds) { ++degree[b[0]]; ++degree[b[1]]; }
-  for (const Angle& g : angles) { ++end_roles[g.end1]; ++end_roles[g.end2]; ++vertex_roles[g.vertex]; }
-  auto max_of = [](const std::vector<int>& v) { return v.empty() ? 0 : *std::max_element(v.begin(), v.end()); };
-  bond_slots_ = max_of(degree);
-  angle_slots_ = max_of(end_roles);
-  vertex_slots_ = max_of(vertex_roles);
-
-  // Entries in ascending global term index: local bonds and angles are already in that order.
-  bond_entry_.assign(static_cast<std::size_t>(bond_slots_) * owned, static_cast<std::int32_t>(nb));
-  bond_entry_sign_.assign(bond_entry_.size(), 1);
-  angle_entry_.assign(static_cast<std::size_t>(angle_slots_) * owned, static_cast<std::int32_t>(na));
-  vertex_entry_.assign(static_cast<std::size_t>(vertex_slots_) * owned, static_cast<std::int32_t>(na));
-  std::vector<int> fill(owned, 0);
-  for (std::size_t b = 0; b < nb; ++b)
-    for (int end = 0; end < 2; ++end) {
-      const std::int32_t i = end == 0 ? i0_[b] : i1_[b];
-      if (i >= owned) continue;
-      const std::size_t slot = static_cast<std::size_t>(fill[i]++) * owned + i;
-      bond_entry_[slot] = static_cast<std::int32_t>(b);
-      bond_entry_sign_[slot] = end == 0 ? 1 : -1;
+  // Vertex slots: the bonds of each atom in global adjacency order, padded to the global maximum
+  // degree (every rank pads every atom alike, so even the sign of a zero force is rank-independent).
+  const Adjacency adj = build_adjacency(net);
+  int max_degree = 0;
+  for (std::size_t g = 0; g < net.atom_count(); ++g) max_degree = std::max(max_degree, adj.degree(static_cast<std::int32_t>(g)));
+  if (max_degree > 4) throw std::invalid_argument("BondKernel: atoms with more than 4 bonds are not supported");
+  slots_ = max_degree <= 3 ? 3 : 4;
+  const std::size_t nl = domain.global_atom.size(), slots = static_cast<std::size_t>(slots_);
+  const std::size_t pairs = slots * (slots - 1) / 2;
+  vertex_bond_.assign(slots * nl, static_cast<std::int32_t>(nb));
+  vertex_sign_.assign(slots * nl, 1);
+  for (std::size_t v = 0; v < nl; ++v) {
+    const std::int32_t g = domain.global_atom[v];
+    for (std::int32_t k = 0; k < adj.degree(g); ++k) {
+      const std::int32_t b = local_bond[adj.bond[adj.offset[g] + k]];
+      if (b < 0) continue;  // a ghost's bond beyond the halo: no owned atom needs its angles
+      vertex_bond_[k * nl + v] = b;
+      vertex_sign_[k * nl + v] = net.bonds[adj.bond[adj.offset[g] + k]][0] == g ? 1 : -1;
     }
-  std::fill(fill.begin(), fill.end(), 0);
-  for (std::size_t a = 0; a < na; ++a) {
-    const Angle& g = angles[domain.global_angle[a]];
-    const std::int32_t ends[2] = {local_atom[g.end1], local_atom[g.end2]};
-    for (int e = 0; e < 2; ++e)
-      if (ends[e] < owned)
-        angle_entry_[static_cast<std::size_t>(fill[ends[e]]++) * owned + ends[e]] = static_cast<std::int32_t>(a + e * (na + 1));
   }
-  std::fill(fill.begin(), fill.end(), 0);
-  for (std::size_t a = 0; a < na; ++a) {
-    const std::int32_t v = local_atom[angles[domain.global_angle[a]].vertex];
-    if (v < owned) vertex_entry_[static_cast<std::size_t>(fill[v]++) * owned + v] = static_cast<std::int32_t>(a);
+  auto slot_of = [&](std::int32_t atom, std::int32_t bond) {
+    for (std::int32_t k = 0; k < adj.degree(atom); ++k)
+      if (adj.bond[adj.offset[atom] + k] == bond) return static_cast<std::size_t>(k);
+    throw std::invalid_argument("BondKernel: an angle's bond does not meet its vertex");
+  };
+  pair_present_.assign(pairs * nl, 0);
+  for (const Angle& g : angles) {
+    const std::int32_t v = local_atom[g.vertex];
+    if (v < 0) continue;
+    const std::size_t k = slot_of(g.vertex, g.bond1), l = slot_of(g.vertex, g.bond2);
+    pair_present_[pair_index(std::min(k, l), std::max(k, l), slots) * nl + v] = 1;
+  }
+  self_x_.assign(nl, 0.0); self_y_.assign(nl, 0.0);
+  push_x_.assign(slots * nl + 1, 0.0); push_y_.assign(slots * nl + 1, 0.0);
+  if (p_.damp_angles) angle_work_.assign(pairs * nl, 0.0);
+
+  // Owned atom i takes from the neighbour n across its bond slot k the push of n's angles at
+  // n's slot of that bond. Those angles all have i as an end, so the domain holds their bonds.
+  gather_entry_.assign(slots * owned, static_cast<std::int32_t>(slots * nl));
+  for (std::int32_t i = 0; i < owned; ++i) {
+    const std::int32_t g = domain.global_atom[i];
+    for (std::int32_t k = 0; k < adj.degree(g); ++k) {
+      const std::int32_t bond = adj.bond[adj.offset[g] + k], n = local_atom[adj.neighbour[adj.offset[g] + k]];
+      const std::size_t s = slot_of(adj.neighbour[adj.offset[g] + k], bond);
+      for (std::size_t o = 0; o < slots; ++o)
+        if (o != s && pair_present_[pair_index(std::min(o, s), std::max(o, s), slots) * nl + n] &&
+            vertex_bond_[o * nl + n] == static_cast<std::int32_t>(nb))
+          throw std::logic_error("BondKernel: the domain lacks a bond of an angle at an owned atom");
+      gather_entry_[k * owned + i] = static_cast<std::int32_t>(s * nl + n);
+    }
   }
 }
 
@@ -93,13 +115,13 @@ namespace {
 // The hot loops are free functions so that __restrict on their parameters lets GCC vectorise
 // them (gathers through the index arrays, sqrt and divide in vector registers).
 
-// Break check, spring + dashpot force on each bond's first atom, separations for the angles,
+// Break check, spring + dashpot force coefficient of each bond, separations for the angles,
 // dashpot work accumulated per bond. Returns the number of bonds that broke.
 int bond_pass(std::size_t nb, const double* __restrict x, const double* __restrict y, const double* __restrict vx,
               const double* __restrict vy, const std::int32_t* __restrict i0, const std::int32_t* __restrict i1,
               const std::int8_t* __restrict image_x, const std::int8_t* __restrict image_y, double lx, double ly,
               double tilt, double* __restrict live, double* __restrict dxo, double* __restrict dyo,
-              double* __restrict inv_ro, double* __restrict fxo, double* __restrict fyo, double* __restrict work, double k_r, double a0,
+              double* __restrict inv_ro, double* __restrict fo, double* __restrict work, double k_r, double a0,
               double eta_k, double eps2) {
   int broke = 0;
   for (std::size_t b = 0; b < nb; ++b) {
@@ -113,9 +135,7 @@ int bond_pass(std::size_t nb, const double* __restrict x, const double* __restri
     const double inv_r = 1.0 / std::sqrt(r2);
     const double r = r2 * inv_r;
     const double rdot = (dx * (vx[i1[b]] - vx[i0[b]]) + dy * (vy[i1[b]] - vy[i0[b]])) * inv_r;
-    const double f = (k_r * (r - a0) + eta_k * rdot) * inv_r * now;
-    fxo[b] = f * dx;
-    fyo[b] = f * dy;
+    fo[b] = (k_r * (r - a0) + eta_k * rdot) * inv_r * now;
     dxo[b] = dx;
     dyo[b] = dy;
     inv_ro[b] = inv_r;
@@ -134,139 +154,133 @@ void bond_velocities(std::size_t nb, const double* __restrict vx, const double* 
   }
 }
 
-// k_theta (c - c0 [+ eta dc/dt]) dc/dr on both ends of every angle: f1 at [a], f2 at [na + 1 + a].
-template <bool Damped>
-void angle_pass(std::size_t na, const std::int32_t* __restrict b1, const std::int32_t* __restrict b2,
-                const std::int8_t* __restrict s1, const std::int8_t* __restrict s2, const double* __restrict dx,
-                const double* __restrict dy, const double* __restrict inv_r, const double* __restrict dvx, const double* __restrict dvy,
-                const double* __restrict live, double* __restrict afx, double* __restrict afy,
-                double* __restrict work, double k_t, double c0, double eta) {
-  for (std::size_t a = 0; a < na; ++a) {
-    const double sg1 = s1[a], sg2 = s2[a];
-    const double ux = sg1 * dx[b1[a]], uy = sg1 * dy[b1[a]];
-    const double wx = sg2 * dx[b2[a]], wy = sg2 * dy[b2[a]];
-    // 1/|u| and 1/|w| come from the bond pass: no divide or sqrt here
-    const double inv_u = inv_r[b1[a]], inv_w = inv_r[b2[a]];
-    const double inv_uw = inv_u * inv_w;
-    const double c = (ux * wx + uy * wy) * inv_uw;
-    const double cu = c * inv_u * inv_u, cw = c * inv_w * inv_w;
-    const double g1x = inv_uw * wx - cu * ux, g1y = inv_uw * wy - cu * uy;
-    const double g2x = inv_uw * ux - cw * wx, g2y = inv_uw * uy - cw * wy;
-    const double alive = live[b1[a]] * live[b2[a]];
-    double strain = c - c0;
-    if constexpr (Damped) {
-      const double cdot = sg1 * (g1x * dvx[b1[a]] + g1y * dvy[b1[a]]) + sg2 * (g2x * dvx[b2[a]] + g2y * dvy[b2[a]]);
-      strain += eta * cdot;
-      work[a] += alive * k_t * eta * cdot * cdot;
-    }
-    const double coef = -k_t * strain * alive;
-    afx[a] = coef * g1x;
-    afy[a] = coef * g1y;
-    afx[na + 1 + a] = coef * g2x;
-    afy[na + 1 + a] = coef * g2y;
-  }
-}
-
-// Every owned atom sums, in this fixed order: minus (f1 + f2) of each angle at it as vertex, its
-// bonds' forces (sign: -1 at a bond's second atom), the end forces of the angles it closes.
-// Slot-major entry lists (entry k of atom i at [k * owned + i]); padding entries point at zeros.
-template <int VS, int BS, int AS>
-void gather_fixed(std::size_t owned, std::size_t na, const std::int32_t* __restrict ve,
-                  const std::int32_t* __restrict be, const std::int8_t* __restrict bs,
-                  const std::int32_t* __restrict ae, const double* __restrict bfx, const double* __restrict bfy,
-                  const double* __restrict afx, const double* __restrict afy, double* __restrict fx,
-                  double* __restrict fy) {
-  const std::size_t end2 = na + 1;
-  for (std::size_t i = 0; i < owned; ++i) {
-    double sx = -(afx[ve[i]] + afx[end2 + ve[i]]);
-    double sy = -(afy[ve[i]] + afy[end2 + ve[i]]);
-    for (int k = 1; k < VS; ++k) {
-      const std::int32_t a = ve[k * owned + i];
-      sx -= afx[a] + afx[end2 + a];
-      sy -= afy[a] + afy[end2 + a];
-    }
-    for (int k = 0; k < BS; ++k) {
-      const double s = bs[k * owned + i];
-      sx += s * bfx[be[k * owned + i]];
-      sy += s * bfy[be[k * owned + i]];
-    }
-    for (int k = 0; k < AS; ++k) {
-      sx += afx[ae[k * owned + i]];
-      sy += afy[ae[k * owned + i]];
-    }
-    fx[i] = sx;
-    fy[i] = sy;
-  }
-}
-
-// The same sums for any slot counts (networks with other coordinations).
-void gather_any(std::size_t owned, std::size_t na, int vs, int bsl, int as, const std::int32_t* ve,
-                const std::int32_t* be, const std::int8_t* bs, const std::int32_t* ae, const double* bfx,
-                const double* bfy, const double* afx, const double* afy, double* fx, double* fy) {
-  const std::size_t end2 = na + 1;
-  for (std::size_t i = 0; i < owned; ++i) {
+// At every local atom v: its bond forces plus minus the end forces of its angles (self), and the
+// angle forces k_theta (c - c0 [+ eta dc/dt]) dc/dr on each of its S neighbours (push), summed
+// over the slot pairs in order. Bond and pair data are slot-major ([k * nl + v]).
+template <int S, bool Damped>
+void vertex_pass(std::size_t nl, const std::int32_t* __restrict vb, const std::int8_t* __restrict vs,
+                 const std::uint8_t* __restrict present, const double* __restrict dx, const double* __restrict dy,
+                 const double* __restrict inv_r, const double* __restrict live, const double* __restrict bf,
+                 const double* __restrict dvx, const double* __restrict dvy, double* __restrict self_x,
+                 double* __restrict self_y, double* __restrict push_x, double* __restrict push_y,
+                 double* __restrict work, double k_t, double c0, double eta) {
+  for (std::size_t v = 0; v < nl; ++v) {
+    double ux[S], uy[S], iu[S], lu[S], wx[S], wy[S], px[S], py[S];
     double sx = 0.0, sy = 0.0;
-    for (int k = 0; k < vs; ++k) {
-      const std::int32_t a = ve[k * owned + i];
-      if (k == 0) {
-        sx = -(afx[a] + afx[end2 + a]);
-        sy = -(afy[a] + afy[end2 + a]);
-      } else {
-        sx -= afx[a] + afx[end2 + a];
-        sy -= afy[a] + afy[end2 + a];
+#pragma GCC unroll 4
+    for (int k = 0; k < S; ++k) {
+      const std::int32_t b = vb[k * nl + v];
+      const double sg = vs[k * nl + v];
+      ux[k] = sg * dx[b];
+      uy[k] = sg * dy[b];
+      iu[k] = inv_r[b];
+      lu[k] = live[b];
+      if constexpr (Damped) { wx[k] = sg * dvx[b]; wy[k] = sg * dvy[b]; }
+      sx += bf[b] * ux[k];
+      sy += bf[b] * uy[k];
+      px[k] = 0.0;
+      py[k] = 0.0;
+    }
+    int p = 0;
+#pragma GCC unroll 4
+    for (int k = 0; k < S; ++k)
+#pragma GCC unroll 4
+      for (int l = k + 1; l < S; ++l, ++p) {
+        // 1/|u| and 1/|w| come from the bond pass: no divide or sqrt here
+        const double inv_uw = iu[k] * iu[l];
+        const double c = (ux[k] * ux[l] + uy[k] * uy[l]) * inv_uw;
+        const double cu = c * iu[k] * iu[k], cw = c * iu[l] * iu[l];
+        const double g1x = inv_uw * ux[l] - cu * ux[k], g1y = inv_uw * uy[l] - cu * uy[k];
+        const double g2x = inv_uw * ux[k] - cw * ux[l], g2y = inv_uw * uy[k] - cw * uy[l];
+        const double alive = present[p * nl + v] * lu[k] * lu[l];
+        double strain = c - c0;
+        if constexpr (Damped) {
+          const double cdot = g1x * wx[k] + g1y * wy[k] + (g2x * wx[l] + g2y * wy[l]);
+          strain += eta * cdot;
+          work[p * nl + v] += alive * k_t * eta * cdot * cdot;
+        }
+        const double coef = alive != 0.0 ? -k_t * strain : 0.0;
+        const double f1x = coef * g1x, f1y = coef * g1y, f2x = coef * g2x, f2y = coef * g2y;
+        px[k] += f1x;
+        py[k] += f1y;
+        px[l] += f2x;
+        py[l] += f2y;
+        sx -= f1x + f2x;
+        sy -= f1y + f2y;
       }
+    self_x[v] = sx;
+    self_y[v] = sy;
+#pragma GCC unroll 4
+    for (int k = 0; k < S; ++k) {
+      push_x[k * nl + v] = px[k];
+      push_y[k * nl + v] = py[k];
     }
-    for (int k = 0; k < bsl; ++k) {
-      const double s = bs[k * owned + i];
-      sx += s * bfx[be[k * owned + i]];
-      sy += s * bfy[be[k * owned + i]];
-    }
-    for (int k = 0; k < as; ++k) {
-      sx += afx[ae[k * owned + i]];
-      sy += afy[ae[k * owned + i]];
+  }
+}
+
+// Every owned atom: its self force, then the pushes of its neighbours in its bond-slot order.
+template <int S>
+void gather(std::size_t owned, const std::int32_t* __restrict entry, const double* __restrict self_x,
+            const double* __restrict self_y, const double* __restrict push_x, const double* __restrict push_y,
+            double* __restrict fx, double* __restrict fy) {
+  for (std::size_t i = 0; i < owned; ++i) {
+    double sx = self_x[i], sy = self_y[i];
+#pragma GCC unroll 4
+    for (int k = 0; k < S; ++k) {
+      sx += push_x[entry[k * owned + i]];
+      sy += push_y[entry[k * owned + i]];
     }
     fx[i] = sx;
     fy[i] = sy;
   }
+}
+
+template <int S>
+void vertex_pass_and_gather(bool damped, std::size_t nl, std::size_t owned, const std::int32_t* vb, const std::int8_t* vs,
+                            const std::uint8_t* present, const double* dx, const double* dy, const double* inv_r,
+                            const double* live, const double* bf, const double* dvx, const double* dvy, double* self_x,
+                            double* self_y, double* push_x, double* push_y, double* work, const std::int32_t* entry,
+                            double k_t, double c0, double eta, double* fx, double* fy) {
+  if (damped)
+    vertex_pass<S, true>(nl, vb, vs, present, dx, dy, inv_r, live, bf, dvx, dvy, self_x, self_y, push_x, push_y, work,
+                         k_t, c0, eta);
+  else
+    vertex_pass<S, false>(nl, vb, vs, present, dx, dy, inv_r, live, bf, dvx, dvy, self_x, self_y, push_x, push_y,
+                          work, k_t, c0, eta);
+  gather<S>(owned, entry, self_x, self_y, push_x, push_y, fx, fy);
 }
 
 }  // namespace
 
 int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<double> fy) {
-  const std::size_t nb = i0_.size(), na = bond1_.size();
+  const std::size_t nb = i0_.size();
   const Model& m = p_.model;
   const double eps2 = p_.breaking ? m.eps() * m.eps() : INFINITY;
   const int broke = bond_pass(nb, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(), i0_.data(), i1_.data(),
                               image_x_.data(), image_y_.data(), box_.length.x, box_.length.y, box_.tilt, live_.data(),
-                              dx_.data(), dy_.data(), inv_r_.data(), bond_fx_.data(), bond_fy_.data(), bond_work_.data(), m.k_r, m.a,
+                              dx_.data(), dy_.data(), inv_r_.data(), bond_f_.data(), bond_work_.data(), m.k_r, m.a,
                               p_.eta * m.k_r, eps2);
   last_breaks_.clear();
   if (broke) record_breaks();
+  if (p_.damp_angles) bond_velocities(nb, s.vx.data(), s.vy.data(), i0_.data(), i1_.data(), dvx_.data(), dvy_.data());
 
-  if (p_.damp_angles) {
-    bond_velocities(nb, s.vx.data(), s.vy.data(), i0_.data(), i1_.data(), dvx_.data(), dvy_.data());
-    angle_pass<true>(na, bond1_.data(), bond2_.data(), sign1_.data(), sign2_.data(), dx_.data(), dy_.data(), inv_r_.data(), dvx_.data(),
-                     dvy_.data(), live_.data(), angle_f_x_.data(), angle_f_y_.data(), angle_work_.data(), m.k_theta,
-                     m.cos_theta0, p_.eta);
-  } else {
-    angle_pass<false>(na, bond1_.data(), bond2_.data(), sign1_.data(), sign2_.data(), dx_.data(), dy_.data(), inv_r_.data(), nullptr,
-                      nullptr, live_.data(), angle_f_x_.data(), angle_f_y_.data(), nullptr, m.k_theta, m.cos_theta0,
-                      p_.eta);
-  }
-  const std::size_t owned = static_cast<std::size_t>(domain_.owned);
-  if (vertex_slots_ == 3 && bond_slots_ == 3 && angle_slots_ == 6)  // every 3-coordinated network
-    gather_fixed<3, 3, 6>(owned, na, vertex_entry_.data(), bond_entry_.data(), bond_entry_sign_.data(),
-                          angle_entry_.data(), bond_fx_.data(), bond_fy_.data(), angle_f_x_.data(), angle_f_y_.data(),
-                          fx.data(), fy.data());
+  const std::size_t nl = self_x_.size(), owned = static_cast<std::size_t>(domain_.owned);
+  auto run = [&]<int S>() {
+    vertex_pass_and_gather<S>(p_.damp_angles, nl, owned, vertex_bond_.data(), vertex_sign_.data(), pair_present_.data(),
+                              dx_.data(), dy_.data(), inv_r_.data(), live_.data(), bond_f_.data(), dvx_.data(),
+                              dvy_.data(), self_x_.data(), self_y_.data(), push_x_.data(), push_y_.data(),
+                              angle_work_.data(), gather_entry_.data(), m.k_theta, m.cos_theta0, p_.eta, fx.data(),
+                              fy.data());
+  };
+  if (slots_ == 3)
+    run.template operator()<3>();
   else
-    gather_any(owned, na, vertex_slots_, bond_slots_, angle_slots_, vertex_entry_.data(), bond_entry_.data(),
-               bond_entry_sign_.data(), angle_entry_.data(), bond_fx_.data(), bond_fy_.data(), angle_f_x_.data(),
-               angle_f_y_.data(), fx.data(), fy.data());
+    run.template operator()<4>();
   return broke;
 }
 
 void BondKernel::record_breaks() {
-  for (std::size_t b = 0; b < live_.size(); ++b)
+  for (std::size_t b = 0; b < broken_.size(); ++b)
     if (live_[b] == 0.0 && broken_[b] == 0) {
       broken_[b] = 2;  // broken in this call, until the angle energies are booked
       last_breaks_.push_back(static_cast<std::int32_t>(b));
@@ -320,7 +334,10 @@ std::int64_t BondKernel::broken_counted() const {
 double BondKernel::dissipation_sum() const {
   double sum = dissipation_offset_;
   for (std::size_t b = 0; b < bond_work_.size(); ++b) sum += bond_counted_[b] ? bond_work_[b] : 0.0;
-  for (std::size_t a = 0; a < angle_work_.size(); ++a) sum += angle_counted_[a] ? angle_work_[a] : 0.0;
+  // damped angles: counted at their vertex, the owned atoms
+  const std::size_t nl = self_x_.size(), owned = static_cast<std::size_t>(domain_.owned);
+  for (std::size_t v = 0; v < owned && !angle_work_.empty(); ++v)
+    for (std::size_t p = 0; p < angle_work_.size() / nl; ++p) sum += angle_work_[p * nl + v];
   return sum;
 }
 
@@ -334,10 +351,10 @@ void BondKernel::set_accumulators(double dissipation_sum, double removed) {
 std::size_t BondKernel::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   return bytes(i0_) + bytes(i1_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(broken_) +
-         bytes(bond_counted_) + bytes(dx_) + bytes(dy_) + bytes(inv_r_) + bytes(dvx_) + bytes(dvy_) + bytes(bond_fx_) + bytes(bond_fy_) +
+         bytes(bond_counted_) + bytes(dx_) + bytes(dy_) + bytes(inv_r_) + bytes(dvx_) + bytes(dvy_) + bytes(bond_f_) +
          bytes(bond_work_) + bytes(bond1_) + bytes(bond2_) + bytes(sign1_) + bytes(sign2_) +
-         bytes(angle_counted_) + bytes(angle_f_x_) + bytes(angle_f_y_) + bytes(angle_work_) +
-         bytes(vertex_entry_) + bytes(bond_entry_) + bytes(angle_entry_) + bytes(bond_entry_sign_) + bytes(last_breaks_);
+         bytes(angle_counted_) + bytes(vertex_bond_) + bytes(vertex_sign_) + bytes(pair_present_) + bytes(self_x_) +
+         bytes(self_y_) + bytes(push_x_) + bytes(push_y_) + bytes(angle_work_) + bytes(gather_entry_) + bytes(last_breaks_);
 }
 
 }  // namespace crnfrac

@@ -1,9 +1,12 @@
 #pragma once
 // The fast force kernel of the fracture engine on one rank's LocalDomain. Positions and
-// velocities are structure-of-arrays; each bond and angle term is evaluated once into a per-term
-// buffer, then every owned atom gathers its contributions in an order fixed by the global
-// topology (ascending global bond, then angle index). A term's value depends only on the
-// bitwise-identical positions of its atoms, so forces do not depend on the rank count.
+// velocities are structure-of-arrays. A bond pass evaluates every bond once (separation, 1/r,
+// force coefficient); a vertex pass then evaluates, at every local atom, all angles it is the
+// vertex of, from its bond slots in global bond order, and sums their force on the atom itself
+// (with its bond forces) and on each neighbour; finally every owned atom adds its neighbours'
+// contributions in its bond-slot order. Every sum runs in an order fixed by the global topology
+// and every term depends only on the bitwise-identical positions of its atoms, so forces do not
+// depend on the rank count.
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -63,25 +66,32 @@ private:
   const LocalDomain& domain_;
   KernelParams p_;
   Box box_;
-  // bonds (local atom indices; image: periodic images to add to x[i1] - x[i0])
+  // bonds (local atom indices; image: periodic images to add to x[i1] - x[i0]). The per-bond
+  // arrays of this call have one extra dummy bond at [nb] (broken, unit length) for padding.
   std::vector<std::int32_t> i0_, i1_;
   std::vector<std::int8_t> image_x_, image_y_;
   std::vector<double> live_;             // 1 intact, 0 broken: multiplies the bond's force
   std::vector<std::uint8_t> broken_;     // persistent flag, kept in step with live_
   std::vector<std::uint8_t> bond_counted_;
   std::vector<double> dx_, dy_, inv_r_, dvx_, dvy_;  // per-bond separation, 1/r (and relative velocity) of this call
-  std::vector<double> bond_fx_, bond_fy_;    // force on the first atom; one extra zero slot at the end
+  std::vector<double> bond_f_;               // force on the first atom / separation
   std::vector<double> bond_work_;            // dashpot power summed over calls
-  // angles (bonds by local index; sign: +1 if the bond points away from the vertex, else -1)
+  // angles as held by the domain (sign: +1 if the bond points away from the vertex); for the
+  // energy and the breaks only
   std::vector<std::int32_t> bond1_, bond2_;
   std::vector<std::int8_t> sign1_, sign2_;
   std::vector<std::uint8_t> angle_counted_;
-  std::vector<double> angle_f_x_, angle_f_y_;  // [a] on end1, [na + 1 + a] on end2; zeros at [na], [2na + 1]
-  std::vector<double> angle_work_;             // damped 3-body power summed over calls (if damped)
-  // gather lists, slot-major: entry k of owned atom i at [k * owned + i]
-  int vertex_slots_ = 0, bond_slots_ = 0, angle_slots_ = 0;
-  std::vector<std::int32_t> vertex_entry_, bond_entry_, angle_entry_;
-  std::vector<std::int8_t> bond_entry_sign_;
+  // vertex pass, slot-major over all local atoms v (nl of them): bond slot k of v at [k * nl + v]
+  // (global bond order, padded to the global maximum degree with the dummy bond), angle of the
+  // slot pair p at [p * nl + v] (present if the global angle list has it)
+  int slots_ = 0;
+  std::vector<std::int32_t> vertex_bond_;
+  std::vector<std::int8_t> vertex_sign_;   // +1 if the bond's first atom is v
+  std::vector<std::uint8_t> pair_present_;
+  std::vector<double> self_x_, self_y_;    // force on v of its bonds and of its angles
+  std::vector<double> push_x_, push_y_;    // force of v's angles on its slot-k neighbour; a zero at the end
+  std::vector<double> angle_work_;         // damped 3-body power per (pair, vertex), summed over calls
+  std::vector<std::int32_t> gather_entry_; // owned atom i, slot k: its entry in push_ at [k * owned + i]
   double dissipation_offset_ = 0.0, removed_ = 0.0;
   std::vector<std::int32_t> last_breaks_;
 };
