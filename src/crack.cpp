@@ -3,12 +3,14 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numeric>
 #include <queue>
 #include <unordered_map>
 
 #include "crnfrac/error.hpp"
+#include "crnfrac/rings.hpp"
 
 namespace crnfrac {
 
@@ -43,34 +45,54 @@ LineFit fit_line(std::span<const double> x, std::span<const double> y) {
 
 namespace {
 
-// Broken bonds as points (their midpoints) linked when closer than a distance: a uniform grid
-// finds the neighbours, a union-find keeps the clusters with their furthest-forward member.
+// Broken bonds linked when they share a closed ring: a crack runs through the rings it opens,
+// breaking two (or more) bonds of each, so this follows a meandering crack of any shape. A
+// union-find keeps the clusters with their furthest-forward member.
 class CrackGraph {
 public:
-  CrackGraph(std::vector<Vec2> midpoint, double link) : mid_(std::move(midpoint)), link_(link) {
-    parent_.resize(mid_.size());
+  CrackGraph(const Network& net, std::vector<Vec2> midpoint) : mid_(std::move(midpoint)) {
+    const std::size_t m = mid_.size();
+    parent_.resize(m);
     std::iota(parent_.begin(), parent_.end(), 0);
     front_ = parent_;
-    seeded_.assign(mid_.size(), 0);
+    seeded_.assign(m, 0);
+    added_.assign(m, 0);
+    bond_rings_.assign(m, {-1, -1});
+    const Adjacency adj = build_adjacency(net);
+    auto bond_between = [&](std::int32_t u, std::int32_t v) {
+      for (std::int32_t p = adj.offset[u]; p < adj.offset[u + 1]; ++p)
+        if (adj.neighbour[p] == v) return adj.bond[p];
+      return -1;
+    };
+    const Rings rings = find_rings(net);
+    ring_bonds_.resize(rings.atoms.size());
+    for (std::size_t r = 0; r < rings.atoms.size(); ++r) {
+      if (rings.open[r]) continue;  // a cut or free edge: not a ring a crack runs through
+      const auto& ring = rings.atoms[r];
+      for (std::size_t k = 0; k < ring.size(); ++k) {
+        const std::int32_t b = bond_between(ring[k], ring[(k + 1) % ring.size()]);
+        if (b < 0) continue;
+        ring_bonds_[r].push_back(b);
+        auto& side = bond_rings_[b];
+        (side[0] < 0 ? side[0] : side[1]) = static_cast<std::int32_t>(r);
+      }
+    }
   }
 
-  // Adds bond b and links it to the broken bonds near it.
+  // Adds bond b and links it to the broken bonds of its rings.
   void add(std::int32_t b, bool seed) {
     seeded_[b] = seed;
+    added_[b] = 1;
     for (std::int32_t other : near(b)) unite(b, other);
-    cells_[cell_key(cell_of(mid_[b]))].push_back(b);
   }
 
+  // The broken bonds that share a ring with b.
   std::vector<std::int32_t> near(std::int32_t b) const {
     std::vector<std::int32_t> out;
-    const auto [cx, cy] = cell_of(mid_[b]);
-    for (std::int64_t dx = -1; dx <= 1; ++dx)
-      for (std::int64_t dy = -1; dy <= 1; ++dy) {
-        auto it = cells_.find(cell_key({cx + dx, cy + dy}));
-        if (it == cells_.end()) continue;
-        for (std::int32_t o : it->second)
-          if (o != b && norm(mid_[o] - mid_[b]) < link_) out.push_back(o);
-      }
+    for (std::int32_t r : bond_rings_[b])
+      if (r >= 0)
+        for (std::int32_t o : ring_bonds_[r])
+          if (o != b && added_[o]) out.push_back(o);
     return out;
   }
 
@@ -83,10 +105,6 @@ public:
   const Vec2& midpoint(std::int32_t b) const { return mid_[b]; }
 
 private:
-  std::pair<std::int64_t, std::int64_t> cell_of(Vec2 p) const {
-    return {static_cast<std::int64_t>(std::floor(p.x / link_)), static_cast<std::int64_t>(std::floor(p.y / link_))};
-  }
-  static std::int64_t cell_key(std::pair<std::int64_t, std::int64_t> c) { return c.first * 1000003 + c.second; }
   void unite(std::int32_t a, std::int32_t b) {
     a = find(a), b = find(b);
     if (a == b) return;
@@ -97,10 +115,10 @@ private:
   }
 
   std::vector<Vec2> mid_;
-  double link_;
   std::vector<std::int32_t> parent_, front_;
-  std::vector<std::uint8_t> seeded_;
-  std::unordered_map<std::int64_t, std::vector<std::int32_t>> cells_;
+  std::vector<std::uint8_t> seeded_, added_;
+  std::vector<std::array<std::int32_t, 2>> bond_rings_;
+  std::vector<std::vector<std::int32_t>> ring_bonds_;
 };
 
 std::vector<Vec2> bond_midpoints(const Network& net) {
@@ -171,7 +189,7 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   const double transient = opt.transient_length >= 0 ? opt.transient_length : rep.W;
   const double margin = opt.end_margin >= 0 ? opt.end_margin : rep.W / 4;
 
-  CrackGraph graph(bond_midpoints(net), opt.link_distance);
+  CrackGraph graph(net, bond_midpoints(net));
   std::vector<std::int32_t> seeds, events;
   for (std::size_t b = 0; b < m; ++b) {
     if (seed[b]) seeds.push_back(static_cast<std::int32_t>(b));
@@ -252,11 +270,11 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   std::vector<std::uint8_t> broken(m, 0), on_path(m, 0);
   for (std::int32_t b : seeds) broken[b] = 1;
   for (std::int32_t b : events) broken[b] = 1;
-  std::vector<std::int32_t> seed_front;
+  // The seed may fall into several clusters (its end bonds can lie on open rings only).
+  std::int32_t tip_bond = graph.front(seeds.front());
   for (std::int32_t b : seeds)
-    if (graph.midpoint(b).x >= rep.x_seed_tip - opt.link_distance) seed_front.push_back(b);
-  const std::int32_t tip_bond = graph.front(seeds.front());
-  for (std::int32_t b : shortest_path(graph, seed_front, tip_bond, broken)) on_path[b] = 1;
+    if (graph.midpoint(graph.front(b)).x > graph.midpoint(tip_bond).x) tip_bond = graph.front(b);
+  for (std::int32_t b : shortest_path(graph, seeds, tip_bond, broken)) on_path[b] = 1;
   for (std::int32_t b : seeds) on_path[b] = 1;
   rep.broken_total = static_cast<int>(events.size());
   for (std::int32_t b : events) {
@@ -279,7 +297,8 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
         if (broken[o] && !on_path[o] && !done[o]) done[o] = 1, stack.push_back(o);
     }
     br.length = opt.eps * br.bonds;
-    br.reaches_end = br.x_max >= rep.x_end - margin;
+    // A macro-branch runs alongside the main crack into the end zone, not a few bonds there.
+    br.reaches_end = br.x_max >= rep.x_end - margin && br.x_max - br.x_min >= margin;
     rep.branches.push_back(br);
   }
   std::stable_sort(rep.branches.begin(), rep.branches.end(), [](const Branch& a, const Branch& b) { return a.bonds > b.bonds; });

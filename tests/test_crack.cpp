@@ -47,6 +47,29 @@ TEST(Crack, StraightZigzagCrackHasExactVelocityAndSurfaceRate) {
   EXPECT_NEAR(r.length_rate_mean / v, 5.0 / (std::sqrt(3.0) * 4.0), 0.02);
 }
 
+TEST(Crack, FreeEndedStripFollowsTheCrackFromItsFreeEnd) {
+  // As fracture runs cut it: the bonds closing the periodic x boundary removed, so the rings at
+  // the ends are open and the first seed bond belongs to no closed ring.
+  StraightCrack c(60.0, 1.0);
+  Network& net = c.net;
+  std::vector<Bond> kept;
+  std::vector<double> when;
+  std::vector<std::uint8_t> seed;
+  for (std::size_t b = 0; b < net.bond_count(); ++b) {
+    const Vec2 d = net.position[net.bonds[b][1]] - net.position[net.bonds[b][0]];
+    if (std::abs(d.x) > 0.5 * net.box.length.x) continue;
+    kept.push_back(net.bonds[b]), when.push_back(c.when[b]), seed.push_back(c.seed[b]);
+  }
+  net.bonds = kept;
+  net.box.periodic[0] = false;
+  const CrackReport r = measure_crack(net, when, seed, 400.0, {});
+  EXPECT_NEAR(r.v, 1.0, 1e-9);
+  // All but the last bond, which lies on the open rings of the right end only.
+  EXPECT_GE(r.main_path_bonds, r.broken_total - 1);
+  EXPECT_LE(r.branches.size(), 1u);
+  EXPECT_EQ(r.outcome, CrackOutcome::through);
+}
+
 TEST(Crack, SideBranchIsFoundAndMeasured) {
   StraightCrack c(60.0, 1.0);
   // A branch of bonds climbing away from the midline around x = 200, broken at t = 150.

@@ -16,7 +16,6 @@ namespace crnfrac {
 inline constexpr double kIntact = std::numeric_limits<double>::infinity();
 
 struct CrackOptions {
-  double link_distance = 8.8;       // broken bonds whose midpoints are closer belong to one crack (2.2 a)
   double off_midline_distance = 4;  // a broken bond further than this from y_mid is off the midline (a)
   double transient_length = -1;     // tip advance left out at the start of the fit; < 0: W
   double end_margin = -1;           // tip positions this close to the end are left out; < 0: W/4
@@ -34,7 +33,7 @@ struct Branch {
   int bonds = 0;
   double x_min = 0, x_max = 0;  // extent along the crack direction
   double length = 0;            // eps * bonds
-  bool reaches_end = false;     // runs into the end zone of the sample
+  bool reaches_end = false;     // a macro-branch: into the end zone, over at least end_margin in x
 };
 
 enum class CrackOutcome { arrested, through, branched };
