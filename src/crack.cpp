@@ -220,7 +220,8 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
                                  "(seed tip {:.4g} + transient {:.4g}) but the end zone starts at x = {:.4g}",
                                  window_from, rep.x_seed_tip, transient, window_to));
   const bool reached_end = tip_x >= window_to;
-  const bool arrested = !reached_end && t_end - rep.t_last_advance > opt.arrest_fraction * t_end;
+  const double still = t_end - rep.t_last_advance;
+  const bool arrested = !reached_end && (still > opt.arrest_fraction * t_end || (opt.arrest_time > 0 && still >= opt.arrest_time));
 
   // Steady window: past the start-up transient, short of the end zone.
   std::vector<double> ts, xs;

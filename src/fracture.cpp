@@ -96,6 +96,7 @@ const std::vector<Key>& keys() {
       real("relax_tolerance", &FractureConfig::relax_tolerance),
       integer("relax_steps", &FractureConfig::relax_steps),
       real("stop_margin", &FractureConfig::stop_margin),
+      real("arrest_time", &FractureConfig::arrest_time),
       integer("observe_every", &FractureConfig::observe_every),
       integer("snapshot_every", &FractureConfig::snapshot_every),
       integer("checkpoint_every", &FractureConfig::checkpoint_every),
@@ -138,6 +139,7 @@ void validate(const FractureConfig& c) {
   if (c.checkpoint_every < 0) throw InputError(fmt::format("checkpoint_every: {} must be >= 0 (0: none)", c.checkpoint_every));
   if (c.progress_every < 0) throw InputError(fmt::format("progress_every: {} must be >= 0 (0: quiet)", c.progress_every));
   if (!(c.drive_speed >= 0.0)) throw InputError(fmt::format("drive_speed: {} must be >= 0 (0: no driven start)", c.drive_speed));
+  if (!(c.arrest_time >= 0.0)) throw InputError(fmt::format("arrest_time: {} must be >= 0 (0: never stop for arrest)", c.arrest_time));
   if (!(c.drive_length >= 0.0)) throw InputError(fmt::format("drive_length: {} must be >= 0", c.drive_length));
   if ((c.drive_speed > 0.0) != (c.drive_length > 0.0))
     throw InputError(fmt::format("drive_speed = {} and drive_length = {}: a driven start needs both > 0 (or both 0: off)",
@@ -390,6 +392,12 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   const std::int64_t first_step = dyn.step_count();
   bool stop = false;
   std::int64_t last_observed = series.step.empty() ? -1 : series.step.back(), last_frame = file.last_frame_step();
+  // Arrest: no new break for arrest_time, counted from the last observed change (also on restart).
+  const double drive_end = config.drive_speed > 0 ? config.drive_length / config.drive_speed : 0.0;
+  std::int64_t last_broken = series.broken_bonds.empty() ? -1 : series.broken_bonds.back();
+  double last_break_time = 0.0;
+  for (std::size_t k = series.size(); k-- > 1;)
+    if (series.broken_bonds[k] != series.broken_bonds[k - 1]) { last_break_time = series.time[k]; break; }
   auto record = [&](bool final) {
     const std::int64_t s = dyn.step_count();
     if ((s % config.observe_every == 0 || final) && s != last_observed) {
@@ -398,6 +406,10 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
       last_observed = s;
       result.final = o;
       if (o.tip_x >= stop_at) stop = result.tip_reached_end = true;
+      if (o.broken_bonds != last_broken) last_broken = o.broken_bonds, last_break_time = o.time;
+      if (config.arrest_time > 0 && o.time >= drive_end + config.arrest_time &&
+          o.time - last_break_time >= config.arrest_time)
+        stop = result.arrested = true;
     }
     const double t0 = MPI_Wtime();  // output time: frames and checkpoints (observing is compute)
     if (((config.snapshot_every > 0 && s % config.snapshot_every == 0) || s == 0 || final) && s != last_frame) {
@@ -478,6 +490,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   times.forces = dyn.force_seconds();
   times.halo = dyn.halo_seconds();
   print_timing(times, loop, result.atom_steps_per_s, ranks, comm);
+  if (result.arrested) say(fmt::format("stopped: the crack arrested (no bond broke for {:g})\n", config.arrest_time));
   if (result.tip_reached_end) say(fmt::format("stopped: the crack tip reached x = {:.2f} (limit {:.2f})\n", result.final.tip_x, stop_at));
   return result;
 }

@@ -21,6 +21,7 @@ struct CrackOptions {
   double end_margin = -1;           // tip positions this close to the end are left out; < 0: W/4
   double smoothing_time = -1;       // window of the dL/dt regression; < 0: time to advance 5 a at v (arrested: t_end / 20)
   double arrest_fraction = 0.25;    // short of the end zone and no tip advance in this last fraction of the run: arrested
+  double arrest_time = 0;           // > 0: also arrested after no tip advance for this long (the run's stop rule)
   double a = 4.0;                   // bond length, the unit of the default smoothing
   double eps = 5.0;                 // breaking length: L = eps * broken bonds
 };

@@ -33,6 +33,7 @@ struct FractureConfig {
   double relax_tolerance = 1e-6;
   std::int64_t relax_steps = 100000;
   double stop_margin = -1.0;          // stop when the tip is this close to the right end; < 0: W/4
+  double arrest_time = 0.0;           // stop when no bond broke for this long after the drive; 0: never
   std::int64_t observe_every = 100;
   std::int64_t snapshot_every = 1000;
   std::int64_t checkpoint_every = 10000;  // 0: none
@@ -55,6 +56,7 @@ struct FractureResult {
   double delta = 0.0, delta_G = 0.0, c_R = 0.0;
   GlobalState state;                // final state (global order)
   bool tip_reached_end = false;
+  bool arrested = false;            // stopped by arrest_time
 };
 
 // Collective over `comm`. `sample` was read from config.sample; `moduli` (B, mu, density) give

@@ -49,7 +49,7 @@ void add_fracture(CLI::App& app) {
       print_json({{"output", opt->output}, {"ranks", mpi_size()}, {"steps", r.final.step}, {"steps_run", r.steps_run},
                   {"time", r.final.time}, {"seconds", r.seconds}, {"atom_steps_per_s", r.atom_steps_per_s},
                   {"broken_bonds", r.final.broken_bonds}, {"tip_x", r.final.tip_x},
-                  {"tip_reached_end", r.tip_reached_end}, {"delta", r.delta}, {"delta_G", r.delta_G}, {"c_R", r.c_R},
+                  {"tip_reached_end", r.tip_reached_end}, {"arrested", r.arrested}, {"delta", r.delta}, {"delta_G", r.delta_G}, {"c_R", r.c_R},
                   {"E_kinetic", r.final.kinetic}, {"E_potential", r.final.potential},
                   {"E_dissipated", r.final.dissipated}, {"E_removed_at_breaks", r.final.removed_at_breaks},
                   {"E_total", r.final.total()}});

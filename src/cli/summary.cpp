@@ -78,6 +78,7 @@ void add_summary(CLI::App& app) {
       throw InputError(opt->input + ": /parameters lacks a or break_ratio: not a crnfrac fracture run file");
     options.a = a;
     options.eps = a * break_ratio;
+    options.arrest_time = number_parameter(p, "arrest_time").value_or(0.0);  // the run stopped by this rule
     const CrackReport r = measure_crack(run.reference, run.break_time, run.seed, run.t_end, options);
 
     const double delta = param("delta_resolved"), delta_G = param("delta_G"), c_R = param("c_R");
