@@ -233,12 +233,7 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
   write_h5md_header(file_);
   {
     h5::Handle group = h5::create_group(file_, "/particles/network");
-    h5::Handle box = h5::create_group(group, "box");
-    h5::write_attribute(box, "dimension", std::int64_t{2});
-    h5::write_attribute(box, "boundary", std::vector<std::string>{net.box.periodic[0] ? "periodic" : "none",
-                                                                   net.box.periodic[1] ? "periodic" : "none"});
-    const double edges[2] = {net.box.length.x, net.box.length.y};
-    h5::write(box, "edges", {2}, edges);
+    write_box(group, net.box);
     h5::write(group, "grip", {net.atom_count()}, reinterpret_cast<const std::int8_t*>(net.grip.data()));
   }
   create_series(file_, std::string(kPosition) + "/value", H5T_IEEE_F64LE, {net.atom_count(), 2});
@@ -427,5 +422,26 @@ Checkpoint read_latest_checkpoint(const std::string& run_path) {
                                  checkpoint_name(run_path, 0), checkpoint_name(run_path, 1)));
   return std::move(*best);
 }
+
+RunRecord read_run_record(const std::string& path) {
+  h5::Handle file = h5::open_file(path);
+  for (const char* needed : {"/particles/reference/position", "/connectivity/break_time", "/connectivity/seed",
+                             "/particles/network/position/time", "/parameters"})
+    if (!h5::exists(file, needed))
+      throw InputError(fmt::format("{}: no {}: not the run file of a finished crnfrac fracture run", path, needed));
+  RunRecord r;
+  r.reference = read_network(file, path, "/particles/reference");
+  r.parameters = read_parameters(file, path);
+  r.break_time = h5::read_doubles(file, "/connectivity/break_time", path);
+  for (auto s : h5::read_integers(file, "/connectivity/seed", path)) r.seed.push_back(static_cast<std::uint8_t>(s != 0));
+  if (r.break_time.size() != r.reference.bond_count() || r.seed.size() != r.reference.bond_count())
+    throw InputError(fmt::format("{}: {} break times and {} seed flags for {} bonds", path, r.break_time.size(),
+                                 r.seed.size(), r.reference.bond_count()));
+  const auto times = h5::read_doubles(file, "/particles/network/position/time", path);
+  if (times.empty()) throw InputError(fmt::format("{}: no frames", path));
+  r.t_end = times.back();
+  return r;
+}
+
 
 }  // namespace crnfrac

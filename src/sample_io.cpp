@@ -39,14 +39,18 @@ void write_parameters(hid_t file, const Parameters& parameters) {
     std::visit([&](const auto& v) { h5::write_attribute(group, key, v); }, value);
 }
 
+void write_box(hid_t particles, const Box& box) {
+  h5::Handle group = h5::create_group(particles, "box");
+  h5::write_attribute(group, "dimension", std::int64_t{2});
+  h5::write_attribute(group, "boundary", std::vector<std::string>{box.periodic[0] ? "periodic" : "none",
+                                                                   box.periodic[1] ? "periodic" : "none"});
+  const double edges[2] = {box.length.x, box.length.y};
+  h5::write(group, "edges", {2}, edges);
+}
+
 void write_particles(hid_t file, const Network& net, const std::string& group_name) {
   h5::Handle group = h5::create_group(file, group_name);
-  h5::Handle box = h5::create_group(group, "box");
-  h5::write_attribute(box, "dimension", std::int64_t{2});
-  h5::write_attribute(box, "boundary", std::vector<std::string>{net.box.periodic[0] ? "periodic" : "none",
-                                                                 net.box.periodic[1] ? "periodic" : "none"});
-  const double edges[2] = {net.box.length.x, net.box.length.y};
-  h5::write(box, "edges", {2}, edges);
+  write_box(group, net.box);
   const hsize_t n = net.atom_count();
   h5::write(group, "position", {n, 2}, &net.position.data()->x);
   if (!net.grip.empty())

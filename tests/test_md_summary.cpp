@@ -8,8 +8,8 @@
 
 #include "crnfrac/crack.hpp"
 #include "crnfrac/fracture.hpp"
-#include "crnfrac/h5.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/run_io.hpp"
 #include "engine_test_support.hpp"
 
 namespace crnfrac {
@@ -28,23 +28,6 @@ FractureConfig strip_config(double delta_ratio, std::int64_t steps) {
   return c;
 }
 
-struct ReadBack {
-  Network reference;
-  std::vector<double> break_time;
-  std::vector<std::uint8_t> seed;
-  double t_end = 0;
-};
-
-ReadBack read_back(const std::string& path) {
-  h5::Handle file = h5::open_file(path);
-  ReadBack r;
-  r.reference = read_network(file, path, "/particles/reference");
-  r.break_time = h5::read_doubles(file, "/connectivity/break_time", path);
-  for (auto s : h5::read_integers(file, "/connectivity/seed", path)) r.seed.push_back(static_cast<std::uint8_t>(s));
-  r.t_end = h5::read_doubles(file, "/particles/network/position/time", path).back();
-  return r;
-}
-
 TEST(MdSummary, RunningHoneycombCrackIsStraightAtZigzagSurfaceRate) {
   Sample sample;
   sample.network = testing::honeycomb(42, 64, false);
@@ -53,7 +36,7 @@ TEST(MdSummary, RunningHoneycombCrackIsStraightAtZigzagSurfaceRate) {
   EXPECT_TRUE(run.tip_reached_end);
   MPI_Barrier(MPI_COMM_WORLD);
   if (!is_root()) return;
-  const ReadBack r = read_back("running.h5");
+  const RunRecord r = read_run_record("running.h5");
   ASSERT_EQ(r.break_time.size(), r.reference.bond_count());
   // The file's break times are the engine's break steps.
   for (std::size_t b = 0; b < r.break_time.size(); ++b)
@@ -88,7 +71,7 @@ TEST(MdSummary, DrivenStartCutsTheMidlineOnScheduleThenTheCrackArrestsAtDeltaG) 
   const FractureResult run = run_fracture(config, sample, moduli, "driven.h5", false, MPI_COMM_WORLD);
   MPI_Barrier(MPI_COMM_WORLD);
   if (!is_root()) return;
-  const ReadBack r = read_back("driven.h5");
+  const RunRecord r = read_run_record("driven.h5");
   const auto [bottom, top] = grip_levels(r.reference, "strip");
   const double W = top - bottom, y_mid = 0.5 * (bottom + top);
   int driven = 0;

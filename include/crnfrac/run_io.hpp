@@ -87,4 +87,16 @@ Checkpoint read_checkpoint(const std::string& path);
 // The newer readable one of the two checkpoints of `run_path`; InputError if neither is.
 Checkpoint read_latest_checkpoint(const std::string& run_path);
 
+// What crack measurements need from a finished run file: the unstrained reference strip, the
+// parameters, each bond's break time (+inf: intact) and seed flag, and the time of the last frame.
+struct RunRecord {
+  Network reference;
+  Parameters parameters;
+  std::vector<double> break_time;
+  std::vector<std::uint8_t> seed;
+  double t_end = 0;
+};
+
+RunRecord read_run_record(const std::string& path);  // InputError if the file lacks any of it
+
 }  // namespace crnfrac

@@ -34,6 +34,8 @@ Parameters read_parameters(hid_t file, const std::string& path);
 void write_h5md_header(hid_t file);
 void write_parameters(hid_t file, const Parameters& parameters);
 // <group> (default /particles/network): box, position, grip
+// The H5MD box group of `particles`: dimension, boundary per axis, edges.
+void write_box(hid_t particles, const Box& box);
 void write_particles(hid_t file, const Network& net, const std::string& group = "/particles/network");
 void write_bonds(hid_t file, const Network& net);      // /connectivity/bonds
 

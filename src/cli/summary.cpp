@@ -6,7 +6,7 @@
 #include "cli/common.hpp"
 #include "crnfrac/crack.hpp"
 #include "crnfrac/error.hpp"
-#include "crnfrac/h5.hpp"
+#include "crnfrac/run_io.hpp"
 
 namespace crnfrac::cli {
 
@@ -17,34 +17,6 @@ nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::js
 
 std::string shown(double v, const char* format = "{:.4g}") {
   return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : std::string("unknown");
-}
-
-struct RunRecord {
-  Network reference;
-  Parameters parameters;
-  std::vector<double> break_time;
-  std::vector<std::uint8_t> seed;
-  double t_end = 0;
-};
-
-RunRecord read_run(const std::string& path) {
-  h5::Handle file = h5::open_file(path);
-  for (const char* needed : {"/particles/reference/position", "/connectivity/break_time", "/connectivity/seed",
-                             "/particles/network/position/time", "/parameters"})
-    if (!h5::exists(file, needed))
-      throw InputError(fmt::format("{}: no {}: not the run file of a finished crnfrac fracture run", path, needed));
-  RunRecord r;
-  r.reference = read_network(file, path, "/particles/reference");
-  r.parameters = read_parameters(file, path);
-  r.break_time = h5::read_doubles(file, "/connectivity/break_time", path);
-  for (auto s : h5::read_integers(file, "/connectivity/seed", path)) r.seed.push_back(static_cast<std::uint8_t>(s != 0));
-  if (r.break_time.size() != r.reference.bond_count() || r.seed.size() != r.reference.bond_count())
-    throw InputError(fmt::format("{}: {} break times and {} seed flags for {} bonds", path, r.break_time.size(),
-                                 r.seed.size(), r.reference.bond_count()));
-  const auto times = h5::read_doubles(file, "/particles/network/position/time", path);
-  if (times.empty()) throw InputError(fmt::format("{}: no frames", path));
-  r.t_end = times.back();
-  return r;
 }
 
 }  // namespace
@@ -69,7 +41,7 @@ void add_summary(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
   cmd->callback([opt] {
-    const RunRecord run = read_run(opt->input);
+    const RunRecord run = read_run_record(opt->input);
     const Parameters& p = run.parameters;
     auto param = [&](const char* key) { return number_parameter(p, key).value_or(NAN); };
     CrackOptions options = opt->crack;
