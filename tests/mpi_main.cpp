@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 #include <mpi.h>
 
+#include "crnfrac/resistance.hpp"
+
 int main(int argc, char** argv) {
   MPI_Init(&argc, &argv);
   ::testing::InitGoogleTest(&argc, argv);
@@ -15,6 +17,7 @@ int main(int argc, char** argv) {
   int local = RUN_ALL_TESTS();
   int global = 0;
   MPI_Allreduce(&local, &global, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  crnfrac::petsc_finalize();  // a no-op unless a test started PETSc; must precede MPI_Finalize
   MPI_Finalize();
   return global;
 }

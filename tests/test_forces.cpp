@@ -4,21 +4,17 @@
 
 #include <algorithm>
 #include <cmath>
-#include <random>
 
 #include "crnfrac/forces.hpp"
 #include "crnfrac/lattice.hpp"
 #include "crnfrac/relax.hpp"
+#include "network_test_support.hpp"
 
 using namespace crnfrac;
 
 namespace {
 
-void perturb(Network& net, double amplitude, unsigned seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-amplitude, amplitude);
-  for (Vec2& p : net.position) p += Vec2{u(rng), u(rng)};
-}
+using crnfrac::testing::perturb;
 
 std::vector<std::uint8_t> random_breaks(const Network& net, double fraction, unsigned seed) {
   std::mt19937_64 rng(seed);

@@ -11,12 +11,6 @@
 namespace crnfrac {
 namespace {
 
-class PetscEnvironment : public ::testing::Environment {
-public:
-  void TearDown() override { petsc_finalize(); }
-};
-const auto* const kPetsc = ::testing::AddGlobalTestEnvironment(new PetscEnvironment);
-
 void expect_same_on_world_and_self(const ResistorGrid& grid, const std::vector<Segment>& cracks) {
   ResistanceSolver world(MPI_COMM_WORLD, grid), self(MPI_COMM_SELF, grid);
   const ResistanceResult w = world.solve(cracks), s = self.solve(cracks);

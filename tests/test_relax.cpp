@@ -3,20 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <random>
 
 #include "crnfrac/lattice.hpp"
 #include "crnfrac/relax.hpp"
+#include "network_test_support.hpp"
 
 using namespace crnfrac;
 
 namespace {
 
-void perturb(Network& net, double amplitude, unsigned seed) {
-  std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(-amplitude, amplitude);
-  for (Vec2& p : net.position) p += Vec2{u(rng), u(rng)};
-}
+using crnfrac::testing::perturb;
 
 void expect_perfect_bonds(const Network& net, double a) {
   for (std::size_t b = 0; b < net.bond_count(); ++b) EXPECT_NEAR(norm(net.bond_vector(b)), a, 1e-9) << "bond " << b;

@@ -13,13 +13,6 @@
 namespace crnfrac {
 namespace {
 
-// PETSc must be finalised before mpi_main calls MPI_Finalize.
-class PetscEnvironment : public ::testing::Environment {
-public:
-  void TearDown() override { petsc_finalize(); }
-};
-const auto* const kPetsc = ::testing::AddGlobalTestEnvironment(new PetscEnvironment);
-
 ResistorGrid unit_grid(int nx, int ny) {
   ResistorGrid g;
   g.nx = nx, g.ny = ny;
