@@ -24,6 +24,30 @@ struct Clusters {
 
 double orientation(Vec2 a, Vec2 b, Vec2 c) { return cross(b - a, c - a); }
 
+// Crystalline hexagons, their edge-connected clusters, and the largest cluster counted with the
+// hexagons that border it (a ring bordering two clusters joins them: it is one crystal region).
+void largest_crystallite(const Rings& rings, RingStatistics& s) {
+  const std::size_t nr = rings.atoms.size();
+  auto hexagon = [&](std::int32_t r) { return rings.atoms[r].size() == 6 && !rings.open[r]; };
+  std::vector<std::uint8_t> crystalline(nr, 0);
+  for (std::size_t r = 0; r < nr; ++r) {
+    const auto& around = rings.neighbours[r];
+    crystalline[r] = hexagon(static_cast<std::int32_t>(r)) && std::all_of(around.begin(), around.end(), hexagon);
+    s.crystalline_hexagons += crystalline[r];
+  }
+  Clusters crystals(nr);
+  for (std::size_t r = 0; r < nr; ++r)
+    if (crystalline[r])
+      for (std::int32_t q : rings.neighbours[r]) crystals.join(static_cast<std::int32_t>(r), q);
+  std::map<std::int32_t, int> rings_in;
+  for (std::size_t r = 0; r < nr; ++r) {
+    const auto& around = rings.neighbours[r];
+    const bool member = crystalline[r] || (hexagon(static_cast<std::int32_t>(r)) &&
+                                           std::any_of(around.begin(), around.end(), [&](std::int32_t q) { return crystalline[q] != 0; }));
+    if (member) s.largest_crystallite = std::max(s.largest_crystallite, ++rings_in[crystals.root(static_cast<std::int32_t>(r))]);
+  }
+}
+
 }  // namespace
 
 Rings find_rings(const Network& net) {
@@ -140,6 +164,7 @@ RingStatistics ring_statistics(const Network& net, const Model& model) {
   for (std::size_t r = 0; r < nr; ++r)
     if (!rings.open[r] && size(r) == 6)
       s.largest_hexagon_patch = std::max(s.largest_hexagon_patch, ++patch[hexagons.root(static_cast<std::int32_t>(r))]);
+  largest_crystallite(rings, s);
 
   const std::vector<Angle> angles = derive_angles(net);
   double dev2 = 0.0;

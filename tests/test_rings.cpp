@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <set>
 
 #include "crnfrac/crn.hpp"
 #include "crnfrac/lattice.hpp"
@@ -21,6 +22,8 @@ TEST(Rings, HoneycombTorusIsAllHexagons) {
     EXPECT_DOUBLE_EQ(s.mu2, 0.0);
     EXPECT_DOUBLE_EQ(s.neighbour_mean.at(6), 6.0);
     EXPECT_EQ(s.largest_hexagon_patch, s.closed);
+    EXPECT_EQ(s.crystalline_hexagons, s.closed);
+    EXPECT_EQ(s.largest_crystallite, s.closed);
     EXPECT_NEAR(s.rms_angle_deviation_deg, 0.0, 1e-5);
     EXPECT_NEAR(s.rms_bond_deviation, 0.0, 1e-12);
     EXPECT_EQ(s.coordination[3], static_cast<std::int64_t>(net.atom_count()));
@@ -36,6 +39,9 @@ TEST(Rings, StripExcludesTheOpenBoundaryFaces) {
   // 20 levels = 10 zigzag rows; a hexagon spans 3 rows (2a high), so 8 rows of 12 hexagons.
   EXPECT_EQ(s.closed, 8 * 12);
   EXPECT_EQ(s.coordination[1], 2 * 12);  // the grip levels hang on their vertical bonds
+  // The top and bottom hexagon rows border open faces: only the 6 rows between are crystalline.
+  EXPECT_EQ(s.crystalline_hexagons, 6 * 12);
+  EXPECT_EQ(s.largest_crystallite, s.closed);
 }
 
 TEST(Rings, StoneWalesDefectAndSumRules) {
@@ -54,6 +60,16 @@ TEST(Rings, StoneWalesDefectAndSumRules) {
   EXPECT_NEAR(r.mu2, 4.0 / (24 * 16 / 2), 1e-12);
   EXPECT_NEAR(r.weaire_sum, 36.0 + r.mu2, 1e-12);
   EXPECT_EQ(r.largest_hexagon_patch, 24 * 16 / 2 - 4);
+  // Only the hexagons bordering the 5-7-7-5 quartet lose crystallinity; they still border the rest.
+  const Rings rings = find_rings(sw.network());
+  std::set<std::int32_t> bordering;
+  for (std::size_t q = 0; q < rings.atoms.size(); ++q)
+    if (rings.atoms[q].size() != 6)
+      for (std::int32_t n : rings.neighbours[q])
+        if (rings.atoms[n].size() == 6) bordering.insert(n);
+  EXPECT_EQ(bordering.size(), 10u);  // 24 edges of the quartet, 5 shared inside, 4 hexagons touching two defect rings
+  EXPECT_EQ(r.crystalline_hexagons, 24 * 16 / 2 - 4 - 10);
+  EXPECT_EQ(r.largest_crystallite, 24 * 16 / 2 - 4);
   EXPECT_EQ(r.crossing_bonds, 0);
   // The fitted line reproduces the weighted means: sum_n P(n) (slope n + intercept) = sum P(n) n m(n).
   EXPECT_NEAR(r.aboav_slope * r.mean + r.aboav_intercept, r.weaire_sum, 1e-9);

@@ -34,6 +34,11 @@ struct RingStatistics {
   // regression weighted by the number of n-rings: A = 6 - slope. alpha = A/6 is the Wilson-group form.
   double aboav_A = 0.0, aboav_alpha = 0.0, aboav_slope = 0.0, aboav_intercept = 0.0;
   int largest_hexagon_patch = 0;  // most 6-rings in one edge-connected cluster of 6-rings
+  // Crystallites: a "crystalline" hexagon is a closed 6-ring whose neighbours are all closed
+  // 6-rings (the centre of a 7-hexagon coronene patch of honeycomb). A crystallite is an
+  // edge-connected cluster of crystalline hexagons together with the hexagons around them.
+  std::int64_t crystalline_hexagons = 0;
+  int largest_crystallite = 0;  // rings in the largest crystallite (0 if no hexagon is crystalline)
   double rms_angle_deviation_deg = 0.0;  // sqrt<(theta - 120 deg)^2> over all bond angles
   double rms_bond_deviation = 0.0;       // sqrt<(r - a)^2> / a over all bonds
   double energy_per_atom = 0.0;

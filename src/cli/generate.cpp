@@ -34,6 +34,8 @@ void add_quality(Parameters& p, const RingStatistics& s) {
   p["rms_bond_deviation"] = s.rms_bond_deviation;
   p["energy_per_atom"] = s.energy_per_atom;
   p["largest_hexagon_patch"] = std::int64_t{s.largest_hexagon_patch};
+  p["crystalline_hexagons"] = s.crystalline_hexagons;
+  p["largest_crystallite"] = std::int64_t{s.largest_crystallite};
   p["crossing_bonds"] = s.crossing_bonds;
   p["undercoordinated_atoms"] = s.coordination[0] + s.coordination[1] + s.coordination[2];
 }

@@ -41,6 +41,8 @@ void add_rings(CLI::App& app) {
     rec["energy_per_atom"] = s.energy_per_atom;
     rec["energy_per_atom_over_kr_a2"] = s.energy_per_atom / (opt->model.k_r * opt->model.a * opt->model.a);
     rec["largest_hexagon_patch"] = s.largest_hexagon_patch;
+    rec["crystalline_hexagons"] = s.crystalline_hexagons;
+    rec["largest_crystallite"] = s.largest_crystallite;
     rec["coordination"] = {{"0", s.coordination[0]}, {"1", s.coordination[1]}, {"2", s.coordination[2]},
                            {"3", s.coordination[3]}, {">3", s.coordination[4]}};
     rec["crossing_bonds"] = s.crossing_bonds;
@@ -57,6 +59,8 @@ void add_rings(CLI::App& app) {
         s.aboav_A, s.aboav_alpha);
     say("  rms angle deviation {:.3f} deg, rms bond-length deviation {:.4f} a, energy/atom {:.6g}\n",
         s.rms_angle_deviation_deg, s.rms_bond_deviation, s.energy_per_atom);
+    say("  crystallites: {} hexagons with six hexagon neighbours, the largest crystallite {} rings\n",
+        s.crystalline_hexagons, s.largest_crystallite);
     say("  largest all-hexagon patch {} rings; coordination 0/1/2/3/>3: {}/{}/{}/{}/{}; crossing bond pairs {}\n",
         s.largest_hexagon_patch, s.coordination[0], s.coordination[1], s.coordination[2], s.coordination[3],
         s.coordination[4], s.crossing_bonds);
