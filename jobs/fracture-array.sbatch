@@ -8,9 +8,12 @@
 # pair, task = ratio_index * REPEATS + repeat. Repeat k of REPEATS runs with
 # dt = DT0 (1 + 0.03 (k - (REPEATS - 1)/2)): the paper repeats each driving ~20 times with dt
 # changed by 3% each time and averages. A task that finds its checkpoint continues it, so a
-# requeued or timed-out task resumes. Settings come from the environment (sbatch --export):
+# requeued or timed-out task resumes; a task whose summary exists is done. Settings come from the
+# environment (sbatch --export):
 #   DECK (input/fracture_crn.toml), RATIOS ("1.5 2 2.5 3 3.5 4"), REPEATS (20), DT0 (0.02),
-#   OUT (ensemble), CRNFRAC (build/crnfrac), MPIRUN (mpirun), DRY_RUN (1: print, run nothing).
+#   OUT (ensemble), CRNFRAC (build/crnfrac), MPIRUN (mpirun), DRY_RUN (1: print, run nothing),
+#   EXTRA_SETTINGS (space-separated key=value deck overrides for every task).
+# tools/ensemble runs the same tasks on a workstation; tools/aggregate collects the summaries.
 # The default --array covers 6 ratios x 20 repeats; adjust it with RATIOS and REPEATS.
 set -euo pipefail
 
@@ -32,8 +35,14 @@ fi
 ratio=${ratios[$index]}
 dt=$(awk -v d="$dt0" -v k="$repeat" -v n="$repeats" 'BEGIN { printf "%.6g", d * (1 + 0.03 * (k - (n - 1) / 2)) }')
 name=$(printf "ratio%s_rep%02d" "$ratio" "$repeat")
+if [ -e "$out/$name.json" ]; then
+  echo "task $task: $out/$name.json exists, done"
+  exit 0
+fi
+settings=()
+for s in ${EXTRA_SETTINGS:-}; do settings+=(--set "$s"); done
 run=("${mpirun[@]}" "$crnfrac" fracture "$deck" --set "delta_ratio=$ratio" --set "dt=$dt" --set progress_every=0
-     -o "$out/$name.h5" --json)
+     "${settings[@]}" -o "$out/$name.h5" --json)
 [ -e "$out/$name.h5.ckpt0" ] || [ -e "$out/$name.h5.ckpt1" ] && run+=(--restart)
 summary=("$crnfrac" summary "$out/$name.h5" --json)
 
@@ -44,5 +53,14 @@ if [ "${DRY_RUN:-0}" = 1 ]; then
 fi
 mkdir -p "$out"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-"${run[@]}" > "$out/$name.run.json"
-"${summary[@]}" > "$out/$name.json"
+# Written under a temporary name first, so a killed task never leaves a summary that looks done.
+# The run's progress and timing table go to $out/$name.log.
+if ! "${run[@]}" > "$out/$name.run.json.tmp" 2> "$out/$name.log"; then
+  rm -f "$out/$name.run.json.tmp"
+  echo "task $task: Delta/Delta_G $ratio, dt $dt: failed: $(grep -m 1 '^crnfrac' "$out/$name.log" || tail -n 1 "$out/$name.log")" >&2
+  exit 1
+fi
+mv "$out/$name.run.json.tmp" "$out/$name.run.json"
+"${summary[@]}" > "$out/$name.json.tmp"
+mv "$out/$name.json.tmp" "$out/$name.json"
+echo "task $task: Delta/Delta_G $ratio, dt $dt: $(sed -n 's/.*"outcome": "\([a-z]*\)".*/\1/p' "$out/$name.json")"

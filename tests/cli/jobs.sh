@@ -24,4 +24,27 @@ s = json.load(open(sys.argv[1]))
 assert s["delta_ratio"] == 3.0 and abs(s["dt"] - 0.0203) < 1e-12, s
 assert s["outcome"] in ("arrested", "through", "branched"), s
 PY
+# The local runner: the same tasks; task 1 is done already and is skipped, task 0 runs; then the
+# aggregate holds both repeats, its means are the means of the records, and the figure is drawn.
+log=$("$CRNFRAC_SOURCE_DIR/tools/ensemble" --deck deck.toml --ratios 3 --repeats 2 --out ens --jobs 1 --ranks 1) ||
+  fail "tools/ensemble did not run"
+grep -q "task 1: ens/ratio3_rep01.json exists, done" <<< "$log" || fail "finished task not skipped: $log"
+[ -e ens/ratio3_rep00.json ] || fail "task 0 left no summary"
+! ls ens/*.tmp >/dev/null 2>&1 || fail "temporary files left in ens/"
+/usr/bin/python3 - ens <<'PY' || fail "aggregate of the ensemble"
+import json, math, sys
+d = sys.argv[1]
+runs = [json.load(open(f"{d}/ratio3_rep0{k}.json")) for k in (0, 1)]
+row, = json.load(open(f"{d}/ensemble.json"))["rows"]
+assert row["runs"] == 2 and row["delta_ratio"] == 3.0, row
+assert row["dt"] == sorted(r["dt"] for r in runs) and abs(row["dt"][0] - 0.0197) < 1e-12, row["dt"]
+rms = [r["dLdt_rms_over_cR"] for r in runs]
+assert math.isclose(row["dLdt_rms_over_cR"], sum(rms) / 2, rel_tol=1e-12), (row, rms)
+assert math.isclose(row["dLdt_rms_over_cR_sem"], abs(rms[0] - rms[1]) / 2, rel_tol=1e-9, abs_tol=1e-15), row
+assert sum(row["outcomes"].values()) == 2, row
+PY
+/usr/bin/python3 "$CRNFRAC_SOURCE_DIR/tools/plot-ensemble" ens:strip -o curves.png >/dev/null || fail "plot-ensemble"
+[ -s curves.png ] || fail "no figure"
+bad=$("$CRNFRAC_SOURCE_DIR/tools/ensemble" --deck deck.toml --repeats 0 2>&1) && fail "--repeats 0 accepted"
+grep -q "repeats 0: must be a positive integer" <<< "$bad" || fail "bad --repeats message: $bad"
 echo "jobs: 1 passed, 0 failed"
