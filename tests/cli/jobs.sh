@@ -6,6 +6,7 @@ set -euo pipefail
 job=$CRNFRAC_SOURCE_DIR/jobs/fracture-array.sbatch
 bash -n "$job"
 fail() { echo "FAIL: $*"; exit 1; }
+rm -rf ens curves.png  # the scratch directory outlives a test run: start clean
 
 plan=$(DRY_RUN=1 SLURM_ARRAY_TASK_ID=23 RATIOS="1.5 2 3" REPEATS=10 DT0=0.02 bash "$job")
 # task 23 = ratio index 2 (3), repeat 3: dt = 0.02 (1 + 0.03 (3 - 4.5)) = 0.0191
