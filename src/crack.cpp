@@ -166,6 +166,43 @@ std::vector<std::int32_t> shortest_path(const CrackGraph& g, const std::vector<s
 
 }  // namespace
 
+SmoothedRate smoothed_rate(std::span<const double> time, std::span<const double> value, double window, double t0, double t1) {
+  SmoothedRate out;
+  const int n = static_cast<int>(time.size());
+  if (n < 2) return out;
+  const double spacing = (time.back() - time.front()) / (n - 1);
+  const int half = std::max(1, static_cast<int>(std::lround(0.5 * window / spacing)));
+  out.rate.resize(time.size());
+  double sum = 0, sum2 = 0;
+  int count = 0;
+  for (int k = 0; k < n; ++k) {
+    const int lo = std::max(0, k - half), hi = std::min(n - 1, k + half);
+    out.rate[k] = fit_line(time.subspan(lo, hi - lo + 1), value.subspan(lo, hi - lo + 1)).slope;
+    if (time[k] >= t0 && time[k] <= t1) sum += out.rate[k], sum2 += out.rate[k] * out.rate[k], ++count;
+  }
+  out.samples = count;
+  out.mean = count ? sum / count : 0.0;
+  out.rms = count ? std::sqrt(std::max(0.0, sum2 / count - out.mean * out.mean)) : 0.0;
+  return out;
+}
+
+ResistanceReport measure_resistance(std::span<const double> time, std::span<const double> resistance,
+                                    double intact_resistance, double width, const CrackReport& crack) {
+  if (time.size() != resistance.size() || time.size() < 2 || !(intact_resistance > 0.0))
+    throw InputError(fmt::format("resistance measurement: {} times and {} resistances (at least 2 needed), R0 = {}",
+                                 time.size(), resistance.size(), intact_resistance));
+  ResistanceReport rep;
+  rep.final_relative = resistance.back() / intact_resistance;
+  std::vector<double> length(time.size());
+  for (std::size_t k = 0; k < time.size(); ++k) length[k] = width * (1.0 - intact_resistance / resistance[k]);
+  // The same smoothing as dL/dt, so the two rates can be compared point by point.
+  const SmoothedRate rate = smoothed_rate(time, length, crack.smoothing_time, crack.window_t0, crack.window_t1);
+  rep.samples = rate.samples;
+  rep.rate_mean = rate.mean;
+  rep.rate_rms = rate.rms;
+  return rep;
+}
+
 CrackReport measure_crack(const Network& net, std::span<const double> break_time, std::span<const std::uint8_t> seed,
                           double t_end, const CrackOptions& opt) {
   const std::size_t m = net.bond_count();
@@ -255,17 +292,10 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
     rep.length.push_back(opt.eps * static_cast<double>(next));
   }
   rep.smoothing_time = tau;
-  const int half = std::max(1, static_cast<int>(std::lround(0.5 * tau / rep.dt_grid)));
-  rep.length_rate.resize(rep.time.size());
-  double sum = 0, sum2 = 0;
-  int count = 0;
-  for (int k = 0; k <= grid; ++k) {
-    const int lo = std::max(0, k - half), hi = std::min(grid, k + half);
-    rep.length_rate[k] = fit_line(std::span(rep.time).subspan(lo, hi - lo + 1), std::span(rep.length).subspan(lo, hi - lo + 1)).slope;
-    if (rep.time[k] >= rep.window_t0 && rep.time[k] <= rep.window_t1) sum += rep.length_rate[k], sum2 += std::pow(rep.length_rate[k], 2), ++count;
-  }
-  rep.length_rate_mean = count ? sum / count : 0.0;
-  rep.length_rate_rms = count ? std::sqrt(std::max(0.0, sum2 / count - rep.length_rate_mean * rep.length_rate_mean)) : 0.0;
+  SmoothedRate rate = smoothed_rate(rep.time, rep.length, tau, rep.window_t0, rep.window_t1);
+  rep.length_rate = std::move(rate.rate);
+  rep.length_rate_mean = rate.mean;
+  rep.length_rate_rms = rate.rms;
 
   // Main path from the seed tip to the tip; the rest of the broken bonds form the branches.
   std::vector<std::uint8_t> broken(m, 0), on_path(m, 0);

@@ -11,6 +11,7 @@
 #include "crnfrac/griffith.hpp"
 #include "crnfrac/parallel.hpp"
 #include "crnfrac/relax.hpp"
+#include "crnfrac/resistance.hpp"
 #include "crnfrac/run_io.hpp"
 
 namespace crnfrac {
@@ -101,6 +102,7 @@ const std::vector<Key>& keys() {
       integer("snapshot_every", &FractureConfig::snapshot_every),
       integer("checkpoint_every", &FractureConfig::checkpoint_every),
       integer("progress_every", &FractureConfig::progress_every),
+      integer("resistance_every", &FractureConfig::resistance_every),
       boolean("force_dt", &FractureConfig::force_dt),
   };
   return all;
@@ -138,6 +140,8 @@ void validate(const FractureConfig& c) {
   if (c.snapshot_every < 0) throw InputError(fmt::format("snapshot_every: {} must be >= 0 (0: first and last frame only)", c.snapshot_every));
   if (c.checkpoint_every < 0) throw InputError(fmt::format("checkpoint_every: {} must be >= 0 (0: none)", c.checkpoint_every));
   if (c.progress_every < 0) throw InputError(fmt::format("progress_every: {} must be >= 0 (0: quiet)", c.progress_every));
+  if (c.resistance_every < 0)
+    throw InputError(fmt::format("resistance_every: {} must be >= 0 (0: no resistance series)", c.resistance_every));
   if (!(c.drive_speed >= 0.0)) throw InputError(fmt::format("drive_speed: {} must be >= 0 (0: no driven start)", c.drive_speed));
   if (!(c.arrest_time >= 0.0)) throw InputError(fmt::format("arrest_time: {} must be >= 0 (0: never stop for arrest)", c.arrest_time));
   if (!(c.drive_length >= 0.0)) throw InputError(fmt::format("drive_length: {} must be >= 0", c.drive_length));
@@ -481,6 +485,19 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
     history.crack = &*crack;
   } catch (const InputError& e) {
     say(fmt::format("no crack measurements in the run file: {}\n", e.what()));
+  }
+  // R(t) of the conducting layer, a pure function of the break history (the layer only changes
+  // when a bond breaks): solved after the loop on the same ranks, one solve per changed broken set.
+  std::optional<ResistanceHistory> resistance;
+  if (config.resistance_every > 0) {
+    const double t0 = MPI_Wtime();
+    std::vector<double> at;
+    for (std::int64_t s = 0; s <= dyn.step_count(); s += config.resistance_every) at.push_back(static_cast<double>(s) * config.dt);
+    resistance = resistance_history(comm, net, history.break_time, at);
+    history.resistance = &*resistance;
+    say(fmt::format("resistance of the layer ({} x {} grid): {} samples, {} solves, {:.3g} s; R/R0 at the end {:.4g}\n",
+                    resistance->grid.nx, resistance->grid.ny, at.size(), resistance->solves, MPI_Wtime() - t0,
+                    resistance->resistance.back() / resistance->intact_resistance));
   }
   file.finish(series, history);
 

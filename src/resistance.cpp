@@ -532,4 +532,36 @@ ResistanceResult ResistanceSolver::solve(std::span<const Segment> cracks) {
   return r;
 }
 
+double default_grid_spacing(const Network& reference) {
+  if (reference.bond_count() == 0) throw InputError("resistance: the sample has no bonds");
+  double sum = 0.0;
+  for (std::size_t b = 0; b < reference.bond_count(); ++b) sum += norm(reference.bond_vector(b));
+  return 0.5 * sum / static_cast<double>(reference.bond_count());
+}
+
+ResistanceHistory resistance_history(MPI_Comm comm, const Network& reference, std::span<const double> break_time,
+                                     std::span<const double> times, CutRule rule) {
+  ResistanceHistory h;
+  h.grid = grid_covering(reference.position, default_grid_spacing(reference));
+  h.intact_resistance = h.grid.intact_resistance();
+  const std::vector<Segment> per_bond = bond_segments(reference, rule);
+  std::vector<std::int32_t> by_time(break_time.size());
+  std::iota(by_time.begin(), by_time.end(), 0);
+  std::stable_sort(by_time.begin(), by_time.end(), [&](std::int32_t a, std::int32_t b) { return break_time[a] < break_time[b]; });
+  ResistanceSolver solver(comm, h.grid);
+  std::size_t broken = 0, solved_at = 0;
+  double r = NAN;
+  for (double t : times) {
+    while (broken < by_time.size() && break_time[by_time[broken]] <= t) ++broken;
+    if (std::isnan(r) || broken != solved_at) {
+      r = solver.solve(crack_segments(reference, per_bond, std::span(by_time).first(broken))).resistance;
+      solved_at = broken;
+      ++h.solves;
+    }
+    h.time.push_back(t);
+    h.resistance.push_back(r);
+  }
+  return h;
+}
+
 }  // namespace crnfrac

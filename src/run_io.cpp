@@ -315,6 +315,16 @@ void RunFile::finish(const ObservableSeries& s, const BreakHistory& breaks) {
     h5::Handle g = h5::open_group(file_, "/observables/fracture_length_rate", path_);
     h5::write_attribute(g, "smoothing_time", c->smoothing_time);
   }
+  if (const ResistanceHistory* r = breaks.resistance) {
+    std::vector<std::int64_t> step;
+    for (double t : r->time) step.push_back(std::llround(t / breaks.dt));
+    write_observable(file_, "resistance", step, r->time, r->resistance);
+    h5::Handle g = h5::open_group(file_, "/observables/resistance", path_);
+    h5::write_attribute(g, "intact_resistance", r->intact_resistance);
+    h5::write_attribute(g, "grid_nx", std::int64_t{r->grid.nx});
+    h5::write_attribute(g, "grid_ny", std::int64_t{r->grid.ny});
+    h5::write_attribute(g, "grid_spacing", r->grid.spacing);
+  }
   // (every rank passes the same arrays, as for the observables)
   write_particles(file_, breaks.reference, kReference);
   {
@@ -440,6 +450,21 @@ RunRecord read_run_record(const std::string& path) {
   const auto times = h5::read_doubles(file, "/particles/network/position/time", path);
   if (times.empty()) throw InputError(fmt::format("{}: no frames", path));
   r.t_end = times.back();
+  if (h5::exists(file, "/observables/resistance")) {
+    r.resistance_time = h5::read_doubles(file, "/observables/resistance/time", path);
+    r.resistance = h5::read_doubles(file, "/observables/resistance/value", path);
+    h5::Handle g = h5::open_group(file, "/observables/resistance", path);
+    double spacing = NAN, nx = NAN;
+    for (const auto& [name, value] : h5::read_attributes(g)) {
+      const double number = value.kind == h5::AttributeValue::Kind::integer ? static_cast<double>(value.integer) : value.real;
+      if (name == "intact_resistance") r.intact_resistance = number;
+      if (name == "grid_spacing") spacing = number;
+      if (name == "grid_nx") nx = number;
+    }
+    r.layer_width = spacing * (nx - 1);
+    if (!(r.intact_resistance > 0) || !(r.layer_width > 0) || r.resistance.size() != r.resistance_time.size())
+      throw InputError(fmt::format("{}: /observables/resistance lacks its grid attributes or has mismatched series", path));
+  }
   return r;
 }
 

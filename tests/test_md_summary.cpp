@@ -32,7 +32,9 @@ TEST(MdSummary, RunningHoneycombCrackIsStraightAtZigzagSurfaceRate) {
   Sample sample;
   sample.network = testing::honeycomb(42, 64, false);
   const auto moduli = honeycomb_elastic(Model{});
-  const FractureResult run = run_fracture(strip_config(3.0, 20000), sample, moduli, "running.h5", false, MPI_COMM_WORLD);
+  FractureConfig config = strip_config(3.0, 20000);
+  config.resistance_every = 200;
+  const FractureResult run = run_fracture(config, sample, moduli, "running.h5", false, MPI_COMM_WORLD);
   EXPECT_TRUE(run.tip_reached_end);
   MPI_Barrier(MPI_COMM_WORLD);
   if (!is_root()) return;
@@ -59,6 +61,16 @@ TEST(MdSummary, RunningHoneycombCrackIsStraightAtZigzagSurfaceRate) {
   EXPECT_NEAR(c.length_rate_mean / c.v, 1.25 / std::sqrt(3.0), 0.1 * 1.25 / std::sqrt(3.0));
   EXPECT_EQ(c.broken_off_midline, 0);
   EXPECT_TRUE(c.branches.empty());
+  // The layer: R sampled every 200 steps from t = 0, the seed already cuts it, R never decreases,
+  // and for a straight crack the conductance crack length advances with the tip.
+  ASSERT_EQ(r.resistance.size(), static_cast<std::size_t>(std::floor(r.t_end / (200 * 0.02) + 1e-9)) + 1);
+  EXPECT_GT(r.resistance.front(), 1.05 * r.intact_resistance);
+  for (std::size_t k = 1; k < r.resistance.size(); ++k) ASSERT_GE(r.resistance[k], r.resistance[k - 1] * (1 - 1e-10)) << k;
+  const ResistanceReport layer = measure_resistance(r.resistance_time, r.resistance, r.intact_resistance, r.layer_width, c);
+  std::printf("conductance crack length rate / v = %.4f, RMS / v = %.4f, R/R0 at the end %.3f\n", layer.rate_mean / c.v,
+              layer.rate_rms / c.v, layer.final_relative);
+  EXPECT_GT(layer.samples, 10);
+  EXPECT_NEAR(layer.rate_mean / c.v, 1.0, 0.05);
 }
 
 TEST(MdSummary, DrivenStartCutsTheMidlineOnScheduleThenTheCrackArrestsAtDeltaG) {

@@ -92,6 +92,40 @@ TEST(Resistance, CutFromTheLeftGrowsBetweenRayleighBoundsAndDiverges) {
   EXPECT_GT(previous, 1.0 + 29.0 / 41);  // one edge left: at least that resistor in series
 }
 
+TEST(Resistance, HistoryOfABreakSequenceIsTheSolveOfEachBrokenSet) {
+  // A straight midline cut whose bonds break in order of x, at time = midpoint x: at every sampled
+  // time the history gives the resistance of exactly the bonds broken by then, solves only when
+  // that set changed, and never decreases (cutting conductors cannot lower R).
+  const Network net = make_honeycomb({.width = 22, .length = 24});
+  const ResistorGrid grid = grid_covering(net.position, default_grid_spacing(net));
+  const double y_cut = grid.origin.y + 0.5 * (grid.ny - 1) * grid.spacing;
+  std::vector<double> break_time(net.bond_count(), INFINITY);
+  for (std::int32_t b : straight_cut_bonds(net, y_cut, 1e9))
+    break_time[b] = 0.5 * (net.position[net.bonds[b][0]].x + net.position[net.bonds[b][1]].x);
+  const std::vector<double> times{-1.0, 10.0, 10.0, 30.0, 45.0, 60.0, 1e9};
+  const ResistanceHistory h = resistance_history(MPI_COMM_WORLD, net, break_time, times, CutRule::dual);
+  ASSERT_EQ(h.time, times);
+  EXPECT_EQ(h.intact_resistance, grid.intact_resistance());
+  EXPECT_NEAR(h.resistance.front(), h.intact_resistance, 1e-10 * h.intact_resistance);
+  EXPECT_EQ(h.resistance[1], h.resistance[2]);
+  EXPECT_EQ(h.solves, 6);
+  for (std::size_t k = 0; k < times.size(); ++k) {
+    std::vector<std::int32_t> broken;
+    for (std::size_t b = 0; b < break_time.size(); ++b)
+      if (break_time[b] <= times[k]) broken.push_back(static_cast<std::int32_t>(b));
+    const double direct = solve(grid, crack_segments(net, broken, CutRule::dual)).resistance;
+    if (std::isinf(direct)) {
+      EXPECT_TRUE(std::isinf(h.resistance[k])) << k;
+    } else {
+      EXPECT_NEAR(h.resistance[k], direct, 1e-9 * direct) << k;
+    }
+    if (k > 0) {
+      EXPECT_GE(h.resistance[k], h.resistance[k - 1] * (1 - 1e-10)) << k;
+    }
+  }
+  EXPECT_TRUE(std::isinf(h.resistance.back()));  // cut through
+}
+
 TEST(Resistance, FloatingIslandEqualsRemovingItsNodes) {
   const ResistorGrid g = unit_grid(25, 25);
   // A closed square loop around nodes 8..15 x 8..15.

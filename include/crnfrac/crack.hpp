@@ -69,6 +69,28 @@ struct CrackReport {
 CrackReport measure_crack(const Network& reference, std::span<const double> break_time,
                           std::span<const std::uint8_t> seed, double t_end, const CrackOptions& options);
 
+// Rate of a uniformly sampled series by a moving linear regression over `window` (a time; at
+// least one sample either side), with its mean and RMS deviation over the samples in [t0, t1].
+struct SmoothedRate {
+  std::vector<double> rate;
+  double mean = 0, rms = 0;
+  int samples = 0;  // in [t0, t1]
+};
+SmoothedRate smoothed_rate(std::span<const double> time, std::span<const double> value, double window, double t0, double t1);
+
+// The conducting layer during the run (physics.md section 5): from R(t) (uniform samples) the
+// conductance crack length l_R(t) = width (1 - R0 / R(t)), the crack length that a straight cut
+// from one end of a layer of this width would need to give the conductance 1/R (0 while intact,
+// the width once the layer is cut through), its rate smoothed as dL/dt, and that rate's mean and
+// RMS deviation over the crack's steady window. InputError for fewer than 2 samples.
+struct ResistanceReport {
+  double final_relative = 0;          // R / R0 at the end (+inf: cut through)
+  double rate_mean = 0, rate_rms = 0;  // of dl_R/dt over the steady window (a velocity)
+  int samples = 0;
+};
+ResistanceReport measure_resistance(std::span<const double> time, std::span<const double> resistance,
+                                    double intact_resistance, double width, const CrackReport& crack);
+
 // Least-squares line through (x, y): slope, its standard error, intercept.
 struct LineFit {
   double slope = 0, slope_err = 0, intercept = 0;

@@ -38,6 +38,7 @@ struct FractureConfig {
   std::int64_t snapshot_every = 1000;
   std::int64_t checkpoint_every = 10000;  // 0: none
   std::int64_t progress_every = 1000;     // 0: quiet
+  std::int64_t resistance_every = 0;      // R(t) of the conducting layer every this many steps; 0: none
   bool force_dt = false;              // run even if dt exceeds the stability estimate (warn only)
 };
 

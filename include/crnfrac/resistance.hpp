@@ -101,4 +101,21 @@ private:
   std::unique_ptr<Impl> impl_;
 };
 
+// The default grid spacing: half the mean bond length of the reference network (a/2 for the
+// honeycomb).
+double default_grid_spacing(const Network& reference);
+
+// R(t) of a fracture run, from its break history: at each of `times` (ascending) the layer over
+// the reference network, cut by the bonds broken by then (break_time <= t; the seed has 0). The
+// layer only changes when bonds break, so it is solved only at times whose broken set differs from
+// the previous one. Collective on `comm`; every rank passes the same arrays.
+struct ResistanceHistory {
+  ResistorGrid grid;
+  std::vector<double> time, resistance;  // +infinity once no path joins the bus bars
+  double intact_resistance = 0;
+  int solves = 0;
+};
+ResistanceHistory resistance_history(MPI_Comm comm, const Network& reference, std::span<const double> break_time,
+                                     std::span<const double> times, CutRule rule = CutRule::dual);
+
 }  // namespace crnfrac

@@ -11,6 +11,7 @@
 
 #include "crnfrac/crack.hpp"
 #include "crnfrac/integrator.hpp"
+#include "crnfrac/resistance.hpp"
 #include "crnfrac/sample_io.hpp"
 
 namespace crnfrac {
@@ -37,6 +38,9 @@ struct BreakHistory {
   std::vector<std::uint8_t> seed;
   double dt = 0;                       // to give the measured series their steps
   const CrackReport* crack = nullptr;
+  // R(t) of the conducting layer (resistance_history), written as /observables/resistance with
+  // attributes intact_resistance and the grid (grid_nx, grid_ny, grid_spacing).
+  const ResistanceHistory* resistance = nullptr;
 };
 // Break times from break steps (-1: intact -> +inf).
 std::vector<double> break_times(const std::vector<std::int64_t>& break_step, double dt);
@@ -95,6 +99,9 @@ struct RunRecord {
   std::vector<double> break_time;
   std::vector<std::uint8_t> seed;
   double t_end = 0;
+  // /observables/resistance if the run sampled it (empty otherwise).
+  std::vector<double> resistance_time, resistance;
+  double intact_resistance = 0, layer_width = 0;  // R0; the grid's extent along x
 };
 
 RunRecord read_run_record(const std::string& path);  // InputError if the file lacks any of it

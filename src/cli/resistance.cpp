@@ -38,12 +38,6 @@ std::vector<std::int32_t> read_broken_bonds(const std::string& path) {
   return bonds;
 }
 
-double mean_bond_length(const Network& net) {
-  double sum = 0.0;
-  for (std::size_t b = 0; b < net.bond_count(); ++b) sum += norm(net.bond_vector(b));
-  return sum / static_cast<double>(net.bond_count());
-}
-
 }  // namespace
 
 void add_resistance(CLI::App& app) {
@@ -72,7 +66,7 @@ void add_resistance(CLI::App& app) {
     const Sample sample = read_sample(opt->input);
     const Network& net = sample.network;
     if (net.bond_count() == 0) throw InputError(fmt::format("{}: the sample has no bonds", opt->input));
-    const double spacing = opt->spacing > 0.0 ? opt->spacing : 0.5 * mean_bond_length(net);
+    const double spacing = opt->spacing > 0.0 ? opt->spacing : default_grid_spacing(net);
     const ResistorGrid grid = grid_covering(net.position, spacing);
 
     std::vector<std::int32_t> broken;

@@ -1,6 +1,7 @@
 // crnfrac summary: the crack measurements of a finished fracture run (physics.md section 4,
 // docs/fracture.md "Crack measurements").
 #include <cmath>
+#include <optional>
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
@@ -63,6 +64,15 @@ void add_summary(CLI::App& app) {
     const bool macro = r.outcome == CrackOutcome::branched;
     nlohmann::json lengths = nlohmann::json::array();
     for (const Branch& b : r.branches) lengths.push_back(b.length);
+    std::optional<ResistanceReport> layer;
+    if (!run.resistance.empty())
+      layer = measure_resistance(run.resistance_time, run.resistance, run.intact_resistance, run.layer_width, r);
+    nlohmann::json resistance = nullptr;
+    if (layer)
+      resistance = {{"samples_in_window", layer->samples},
+                    {"R_final_over_R0", number_or_null(layer->final_relative)},
+                    {"rate_mean_over_cR", number_or_null(layer->rate_mean / c_R)},
+                    {"rate_rms_over_cR", number_or_null(layer->rate_rms / c_R)}};
 
     if (opt->json) {
       print_json({{"input", opt->input},
@@ -92,6 +102,8 @@ void add_summary(CLI::App& app) {
                   {"off_midline_fraction", off_fraction},
                   {"branches", {{"count", r.branches.size()}, {"lengths", lengths}, {"longest", longest},
                                 {"macro_reaches_end", macro}}},
+                  {"resistance", resistance},
+                  {"resistance_rate_rms_over_cR", layer ? number_or_null(layer->rate_rms / c_R) : nlohmann::json(nullptr)},
                   {"outcome", to_string(r.outcome)}});
       return;
     }
@@ -110,6 +122,10 @@ void add_summary(CLI::App& app) {
     say("  broken bonds {} (main path {}, off the midline {} = {:.3g}); branches {}, longest {:.4g}, macro-branch to the end: {}\n",
         r.broken_total, r.main_path_bonds, r.broken_off_midline, off_fraction, r.branches.size(), longest,
         macro ? "yes" : "no");
+    if (layer)
+      say("  resistance: R/R0 at the end {}; conductance crack length rate / c_R: mean {}, RMS {} (same smoothing)\n",
+          layer->final_relative == INFINITY ? std::string("inf (cut through)") : shown(layer->final_relative),
+          shown(layer->rate_mean / c_R), shown(layer->rate_rms / c_R));
   });
 }
 
