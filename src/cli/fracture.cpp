@@ -11,10 +11,20 @@ namespace {
 
 // B, mu and density for c_R and the continuum Delta_G: closed forms for a honeycomb, else the
 // sample's /parameters B and mu (density from /parameters, else atoms * m / strip area).
-std::optional<ElasticConstants> sample_moduli(const Sample& sample, const Model& model, double grip_separation) {
+std::optional<ElasticConstants> sample_moduli(const Sample& sample, const std::string& path, const Model& model,
+                                              double grip_separation) {
   if (made_by(sample.parameters, "honeycomb")) return honeycomb_elastic(model);
   const auto B = number_parameter(sample.parameters, "B"), mu = number_parameter(sample.parameters, "mu");
   if (!B || !mu) return std::nullopt;
+  // The stored moduli belong to the model they were measured with: a run with other force
+  // constants would get a wrong c_R and Delta_G.
+  for (const auto& [key, value] : {std::pair{"k_r", model.k_r}, {"k_theta", model.k_theta}, {"a", model.a}}) {
+    const auto measured_with = number_parameter(sample.parameters, key);
+    if (measured_with && *measured_with != value)
+      throw InputError(fmt::format("{}: {} = {} in this run, but the sample's moduli B and mu (/parameters, for c_R and "
+                                   "Delta_G) were measured with {} = {}: regenerate the sample with this model",
+                                   path, key, value, key, *measured_with));
+  }
   ElasticConstants m;
   m.B = *B;
   m.mu = *mu;
@@ -43,7 +53,7 @@ void add_fracture(CLI::App& app) {
     const Sample sample = read_sample(config.sample);
     const auto [bottom, top] = grip_levels(sample.network, config.sample);  // InputError without grip rows
     const double separation = top - bottom;
-    const auto moduli = sample_moduli(sample, config.model, separation);
+    const auto moduli = sample_moduli(sample, config.sample, config.model, separation);
     const FractureResult r = run_fracture(config, sample, moduli, opt->output, opt->restart, MPI_COMM_WORLD);
     if (opt->json)
       print_json({{"output", opt->output}, {"ranks", mpi_size()}, {"steps", r.final.step}, {"steps_run", r.steps_run},

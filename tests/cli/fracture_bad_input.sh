@@ -10,6 +10,7 @@ failures=0
 "$CRNFRAC" lattice --width 42 --length 64 -o strip.h5 >/dev/null
 "$CRNFRAC" lattice --width 8 --length 16 --periodic-y -o torus.h5 >/dev/null
 "$CRNFRAC" lattice --width 2 --length 8 -o tiny.h5 >/dev/null
+"$CRNFRAC" generate "${CRNFRAC_SOURCE_DIR:?}/input/crn_small.toml" --width 24 --length 16 -q -o crn.h5 >/dev/null
 cat >deck.toml <<'TOML'
 sample = "strip.h5"
 delta = 10.0
@@ -55,6 +56,7 @@ expect_bad "delta too large" "stretches the uniformly strained sample" -- deck.t
 expect_bad "no grip rows" "no bottom grip row" -- deck.toml --set sample=torus.h5
 expect_bad "missing sample" "nothere.h5" -- deck.toml --set sample=nothere.h5
 expect_bad "too many ranks" "strips" -- deck.toml --set sample=tiny.h5 --set delta=0.1
+expect_bad "CRN moduli of another model" "measured with k_theta = 1" -- deck.toml --set sample=crn.h5 --set k_theta=0.5
 expect_bad "restart without checkpoint" "no readable checkpoint" -- deck.toml --restart
 
 # A good run for contrast: exit 0, the run file and its XDMF companion, no .partial left.
