@@ -2,7 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "crnfrac/error.hpp"
 #include "crnfrac/relax.hpp"
@@ -50,16 +52,22 @@ struct Stress {
   double xx = 0.0, yy = 0.0, xy = 0.0;
 };
 
-// Relaxed stress (tension positive) after deforming the reference by F at fixed box.
-Stress relaxed_stress(const Network& reference, const std::vector<Angle>& angles, const Model& model,
-                      const Deformation& F) {
-  Network net = reference;
-  deform(net, F);
-  const RelaxResult r = relax(net, angles, model, {});
+struct RelaxedState {
+  Network net;
+  Stress stress;  // Cauchy, tension positive
+};
+
+// Deforms the reference by F at fixed box and relaxes the atoms.
+RelaxedState relax_deformed(const Network& reference, const std::vector<Angle>& angles, const Model& model,
+                            const Deformation& F, const RelaxOptions& options = {}) {
+  RelaxedState out{reference, {}};
+  deform(out.net, F);
+  const RelaxResult r = relax(out.net, angles, model, options);
   if (!r.converged)
     throw std::runtime_error(fmt::format("elastic: relaxation at fixed strain did not converge (max force {:g})", r.max_force));
-  const double area = net.box.area();
-  return {-r.virial.xx / area, -r.virial.yy / area, -0.5 * (r.virial.xy + r.virial.yx) / area};
+  const double area = out.net.box.area();
+  out.stress = {-r.virial.xx / area, -r.virial.yy / area, -0.5 * (r.virial.xy + r.virial.yx) / area};
+  return out;
 }
 
 }  // namespace
@@ -79,8 +87,8 @@ ElasticConstants measure_elastic(const Network& sample, const Model& model, doub
 
   // Central difference of the relaxed stress in each deformation, divided by 2 * strain.
   auto slope = [&](double xx, double xy, double yy) {
-    const Stress p = relaxed_stress(reference, angles, model, {1.0 + strain * xx, strain * xy, 1.0 + strain * yy});
-    const Stress m = relaxed_stress(reference, angles, model, {1.0 - strain * xx, -strain * xy, 1.0 - strain * yy});
+    const Stress p = relax_deformed(reference, angles, model, {1.0 + strain * xx, strain * xy, 1.0 + strain * yy}).stress;
+    const Stress m = relax_deformed(reference, angles, model, {1.0 - strain * xx, -strain * xy, 1.0 - strain * yy}).stress;
     const double h = 2.0 * strain;
     return Stress{(p.xx - m.xx) / h, (p.yy - m.yy) / h, (p.xy - m.xy) / h};
   };
@@ -99,6 +107,147 @@ ElasticConstants measure_elastic(const Network& sample, const Model& model, doub
   c.density = static_cast<double>(sample.atom_count()) * model.mass / reference.box.area();
   complete_wave_speeds(c);
   return c;
+}
+
+IncrementalModuli measure_incremental_moduli(const Network& torus, const Model& model, const Deformation& F0,
+                                             const IncrementalOptions& options) {
+  if (!(torus.box.periodic[0] && torus.box.periodic[1]))
+    throw InputError("incremental moduli need a sample periodic in x and y (a torus)");
+  const double h = options.probe;
+  if (!(h > 0.0 && h < 0.01)) throw InputError(fmt::format("incremental moduli: probe {} must lie in (0, 0.01)", h));
+  const std::vector<Angle> angles = derive_angles(torus);
+  RelaxOptions fixed_box;
+  fixed_box.force_tolerance = options.force_tolerance;
+  const RelaxedState current = relax_deformed(torus, angles, model, F0, fixed_box);
+
+  IncrementalModuli out;
+  out.sigma[0][0] = current.stress.xx;
+  out.sigma[1][1] = current.stress.yy;
+  out.sigma[0][1] = out.sigma[1][0] = current.stress.xy;
+  out.density = static_cast<double>(torus.atom_count()) * model.mass / current.net.box.area();
+  out.strain_probe = h;
+
+  using Matrix = std::array<std::array<double, 2>, 2>;
+  // Nominal stress P = J sigma G^-T (per area of the current state) after the probe G.
+  auto nominal = [&](const Matrix& G) {
+    // G = Q T: Q rotates the first column of T = (r, 0) onto that of G.
+    const double r = std::hypot(G[0][0], G[1][0]), c = G[0][0] / r, s = G[1][0] / r;
+    const Matrix T{{{r, c * G[0][1] + s * G[1][1]}, {0.0, -s * G[0][1] + c * G[1][1]}}};
+    const Stress t = relax_deformed(current.net, angles, model, {T[0][0], T[0][1], T[1][1]}, fixed_box).stress;
+    const double J = T[0][0] * T[1][1];
+    const Matrix inverse_transpose{{{1.0 / T[0][0], 0.0}, {-T[0][1] / J, 1.0 / T[1][1]}}};
+    const Matrix sigma{{{t.xx, t.xy}, {t.xy, t.yy}}};
+    Matrix P_T{}, P{};
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2; ++j)
+        for (int k = 0; k < 2; ++k) P_T[i][j] += J * sigma[i][k] * inverse_transpose[k][j];
+    const Matrix Q{{{c, -s}, {s, c}}};
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2; ++j)
+        for (int k = 0; k < 2; ++k) P[i][j] += Q[i][k] * P_T[k][j];
+    return P;
+  };
+  for (int k = 0; k < 2; ++k)
+    for (int l = 0; l < 2; ++l) {
+      Matrix plus{{{1.0, 0.0}, {0.0, 1.0}}}, minus = plus;
+      plus[k][l] += h;
+      minus[k][l] -= h;
+      const Matrix P_plus = nominal(plus), P_minus = nominal(minus);
+      for (int i = 0; i < 2; ++i)
+        for (int j = 0; j < 2; ++j) out.A[i][j][k][l] = (P_plus[i][j] - P_minus[i][j]) / (2.0 * h);
+    }
+  return out;
+}
+
+SurfaceWave surface_wave(const IncrementalModuli& m) {
+  const auto& A = m.A;
+  SurfaceWave out;
+  double largest = 0.0, odd = 0.0;
+  for (int i = 0; i < 2; ++i)
+    for (int j = 0; j < 2; ++j)
+      for (int k = 0; k < 2; ++k)
+        for (int l = 0; l < 2; ++l) {
+          const double v = std::abs(A[i][j][k][l]);
+          largest = std::max(largest, v);
+          if ((i + j + k + l) % 2 == 1) odd = std::max(odd, v);  // an odd number of x (0) indices
+        }
+  if (!(largest > 0.0) || !(m.density > 0.0)) throw InputError("surface wave: moduli or density are zero");
+  out.off_axis = odd / largest;
+
+  // Orthotropic moduli (x y mirror symmetry); pairs equal by the major symmetry are averaged.
+  const double a = A[0][0][0][0], b = A[1][1][1][1];
+  const double c12 = 0.5 * (A[0][0][1][1] + A[1][1][0][0]);
+  const double g1 = A[0][1][0][1];  // A_1212 = c_1212 + sigma_22
+  const double g2 = A[1][0][1][0];  // A_2121 = c_1212 + sigma_11
+  const double g = 0.5 * (A[0][1][1][0] + A[1][0][0][1]);  // A_1221 = c_1212
+  const double hc = c12 + g;
+  // Acoustic tensor Gamma_ik = A_ijkl n_j n_l for n = (cos t, sin t): its smaller eigenvalue.
+  auto lowest = [&](double t) {
+    const double cs = std::cos(t), sn = std::sin(t);
+    const double q11 = a * cs * cs + g1 * sn * sn, q22 = g2 * cs * cs + b * sn * sn, q12 = hc * cs * sn;
+    return 0.5 * (q11 + q22) - std::hypot(0.5 * (q11 - q22), q12);
+  };
+  // A plane wave exp(ik(x + p y - v t)), p = tan t, has rho v^2 = Gamma(t) / cos^2 t: the
+  // limiting X = rho v^2 is the least of lowest(t) / cos^2 t over t in [0, pi/2).
+  constexpr int kScan = 2000;
+  const double step = 0.5 * std::numbers::pi / kScan;
+  auto trace = [&](double t) { return lowest(t) / (std::cos(t) * std::cos(t)); };
+  double X_lim = trace(0.0), t_best = 0.0;
+  for (int n = 0; n < 2 * kScan; ++n) {
+    const double t = n * step;  // strong ellipticity over the half circle [0, pi)
+    if (!(lowest(t) > 1e-12 * largest))
+      throw InputError(fmt::format("surface wave: the moduli are not strongly elliptic (acoustic tensor eigenvalue {:g} "
+                                   "at {:.1f} deg)", lowest(t), t * 180.0 / std::numbers::pi));
+    if (n < kScan && trace(t) < X_lim) X_lim = trace(t), t_best = t;
+  }
+  {  // golden-section refinement of the minimum around the best scan point
+    double lo = std::max(0.0, t_best - step), hi = std::min(t_best + step, (kScan - 0.5) * step);
+    const double ratio = 0.5 * (std::sqrt(5.0) - 1.0);
+    for (int it = 0; it < 100; ++it) {
+      const double t1 = hi - ratio * (hi - lo), t2 = lo + ratio * (hi - lo);
+      if (trace(t1) < trace(t2)) hi = t2;
+      else lo = t1;
+    }
+    X_lim = std::min(X_lim, trace(0.5 * (lo + hi)));
+  }
+
+  // Secular function for X = rho v^2 in (0, X_lim). det(Q(p) - X) = 0 is quadratic in s = p^2:
+  // g1 b s^2 + [g1 (g2 - X) + b (a - X) - hc^2] s + (a - X)(g2 - X) = 0; both roots p1, p2 with
+  // Im p > 0 (decay into y > 0) give p1 p2 = -sqrt(s1 s2) and p1^2 + p2^2 = s1 + s2, both real.
+  // With U = (hc p, X - a - g1 s) and tractions t1 = g1 p U1 + g U2 = gamma s + alpha,
+  // t2 = c12 U1 + b p U2 = p (beta - delta s), det[t(p1), t(p2)] / (p1 - p2) is the real f below.
+  const double gamma = g1 * c12, delta = b * g1;
+  auto secular = [&](double X) {
+    const double P = (a - X) * (g2 - X) / (g1 * b);
+    const double S = -(g1 * (g2 - X) + b * (a - X) - hc * hc) / (g1 * b);
+    const double p1p2 = -std::sqrt(P);
+    const double alpha = g * (X - a), beta = c12 * hc + b * (X - a);
+    return gamma * beta * p1p2 + alpha * delta * (S + p1p2) - alpha * beta + gamma * delta * p1p2 * p1p2;
+  };
+  // The first sign change on a fine grid, then bisection (the subsonic root is unique:
+  // Barnett and Lothe 1985; Chadwick 1997 for prestressed media).
+  constexpr int kGrid = 400;
+  double lo = 0.0, hi = 0.0;
+  double previous = secular(0.0);
+  for (int n = 1; n <= kGrid; ++n) {
+    const double X = n < kGrid ? X_lim * n / kGrid : X_lim * (1.0 - 1e-12);
+    const double now = secular(X);
+    if ((now < 0.0) != (previous < 0.0)) {
+      lo = X_lim * (n - 1) / kGrid;
+      hi = X;
+      break;
+    }
+    previous = now;
+  }
+  if (!(hi > 0.0)) throw InputError("surface wave: no surface wave below the limiting speed");
+  const bool lo_negative = secular(lo) < 0.0;
+  for (int it = 0; it < 200 && hi - lo > 1e-15 * X_lim; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    ((secular(mid) < 0.0) == lo_negative ? lo : hi) = mid;
+  }
+  out.c_R = std::sqrt(0.5 * (lo + hi) / m.density);
+  out.c_limit = std::sqrt(X_lim / m.density);
+  return out;
 }
 
 }  // namespace crnfrac

@@ -76,6 +76,12 @@ const std::vector<Key>& keys() {
          c.sample = *n.value<std::string>();
        },
        [](const FractureConfig& c) { return ParameterValue{c.sample}; }},
+      {"torus",
+       [](FractureConfig& c, const toml::node& n, const std::string& where) {
+         if (!n.is_string()) throw InputError(where + ": must be a file name");
+         c.torus = *n.value<std::string>();
+       },
+       [](const FractureConfig& c) { return ParameterValue{c.torus}; }},
       optional_real("delta", &FractureConfig::delta),
       optional_real("delta_ratio", &FractureConfig::delta_ratio),
       real("eta", &FractureConfig::eta),
@@ -172,6 +178,27 @@ std::vector<std::pair<double, std::int32_t>> driven_bonds(const Network& net, co
   return out;
 }
 
+// Surface-wave speed of `torus` strained by diag(1, 1 + strain_yy), measured on rank 0 and
+// broadcast; NaN without a torus, or (with a warning) if a relaxation fails to converge. A strain
+// the lattice cannot support (no surface wave, lost ellipticity) is refused as an input error.
+double strained_rayleigh_speed(const std::optional<Network>& torus, const Model& model, double strain_yy, MPI_Comm comm) {
+  double c = NAN;
+  if (!torus) return c;
+  std::optional<std::string> error;
+  if (is_root(comm)) {
+    try {
+      c = surface_wave(measure_incremental_moduli(*torus, model, {1.0, 0.0, 1.0 + strain_yy})).c_R;
+    } catch (const InputError& e) {
+      error = fmt::format("c_R_strained at strain_yy = {:.4g}: {}", strain_yy, e.what());
+    } catch (const std::runtime_error& e) {
+      fmt::print(stderr, "warning: c_R_strained unknown: {}\n", e.what());
+    }
+  }
+  raise_if_any(comm, error);
+  MPI_Bcast(&c, 1, MPI_DOUBLE, 0, comm);
+  return c;
+}
+
 struct PhaseTimes {
   double forces = 0, halo = 0, output = 0, other = 0;
 };
@@ -239,7 +266,7 @@ Parameters to_parameters(const FractureConfig& c) {
 
 FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
                             const std::optional<ElasticConstants>& moduli, const std::string& output, bool restart,
-                            MPI_Comm comm) {
+                            MPI_Comm comm, const std::optional<Network>& torus) {
   validate(config);
   const Model& model = config.model;
   const int ranks = mpi_size(comm);
@@ -286,6 +313,8 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
                      "/parameters B and mu): give delta instead");
   const double delta = config.delta ? *config.delta : *config.delta_ratio * result.delta_G;
   result.delta = delta;
+  result.strain_yy = delta / W;
+  result.c_R_strained = strained_rayleigh_speed(torus, model, result.strain_yy, comm);
   const double crack_length = config.crack_length < 0 ? W : config.crack_length;
   const double margin = config.stop_margin < 0 ? 0.25 * W : config.stop_margin;
   // Free ends: one tip running right from the seed at the left end. Periodic x: the seed has a
@@ -369,6 +398,10 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
     say(fmt::format("Delta = {:.6g} (Delta_G = {:.6g}, ratio {:.4g}), W = {:.6g}, seed crack {:.4g} ({} bonds), c_R = {:.5g}, "
                     "dt = {} (limit {:.3g})\n", delta, result.delta_G, delta / result.delta_G, W, crack_length, seeded,
                     result.c_R, config.dt, dt_max));
+    say(std::isfinite(result.c_R_strained)
+            ? fmt::format("uniformly strained strip (strain_yy = {:.4g}): c_R_strained = {:.5g} = {:.4f} c_R\n",
+                          result.strain_yy, result.c_R_strained, result.c_R_strained / result.c_R)
+            : std::string("c_R_strained unknown: no torus for the strained strip (set 'torus' in the deck)\n"));
   }
 
   ObservableSeries series;
@@ -380,6 +413,8 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   parameters["delta_resolved"] = delta;
   parameters["delta_G"] = result.delta_G;
   parameters["c_R"] = result.c_R;
+  parameters["strain_yy"] = result.strain_yy;
+  parameters["c_R_strained"] = result.c_R_strained;
   parameters["grip_separation"] = W;
   parameters["crack_length_resolved"] = crack_length;
   parameters["dt_stability_estimate"] = dt_max;

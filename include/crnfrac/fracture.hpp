@@ -17,6 +17,7 @@ namespace crnfrac {
 
 struct FractureConfig {
   std::string sample;                 // strip sample file (H5MD) with grip rows
+  std::string torus;                  // torus sample modelling the strip's interior, for c_R_strained (empty: see sample_torus)
   std::optional<double> delta;        // total grip displacement Delta (length)
   std::optional<double> delta_ratio;  // or Delta / Delta_G
   Model model;                        // k_theta, k_r, a, break_ratio, mass
@@ -54,6 +55,8 @@ struct FractureResult {
   double seconds = 0.0;             // wall time of the MD loop
   double atom_steps_per_s = 0.0;
   double delta = 0.0, delta_G = 0.0, c_R = 0.0;
+  double strain_yy = 0.0;            // Delta / W of the uniformly strained strip
+  double c_R_strained = 0.0;         // its surface-wave speed along x (NaN: no torus, or none found)
   GlobalState state;                // final state (global order)
   bool tip_reached_end = false;
   bool arrested = false;            // stopped by arrest_time
@@ -61,9 +64,11 @@ struct FractureResult {
 
 // Collective over `comm`. `sample` was read from config.sample; `moduli` (B, mu, density) give
 // c_R and the continuum Delta_G (absent: neither is known, so delta_ratio is refused). `output` is
-// the run file; `restart` continues from its checkpoints.
+// the run file; `restart` continues from its checkpoints. `torus` (same on every rank; absent:
+// c_R_strained is NaN) is a periodic network whose state under F0 = diag(1, 1 + Delta/W) is the
+// strip's uniformly strained interior: rank 0 measures its strained Rayleigh speed.
 FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
                             const std::optional<ElasticConstants>& moduli, const std::string& output, bool restart,
-                            MPI_Comm comm);
+                            MPI_Comm comm, const std::optional<Network>& torus = std::nullopt);
 
 }  // namespace crnfrac

@@ -28,6 +28,9 @@ constexpr std::array<Field, 11> kFields{{{"B", &ElasticConstants::B},
                                          {"c_t", &ElasticConstants::c_t},
                                          {"c_R", &ElasticConstants::c_R}}};
 
+// "A1122" etc. (1-based, as in docs/statics.md) for A[i][j][k][l].
+std::string component(int i, int j, int k, int l) { return fmt::format("A{}{}{}{}", i + 1, j + 1, k + 1, l + 1); }
+
 }  // namespace
 
 void add_elastic(CLI::App& app) {
@@ -36,14 +39,19 @@ void add_elastic(CLI::App& app) {
     std::string input;
     Model model;
     double strain = 1e-4;
+    double strain_xx = 0.0, strain_yy = 0.0;
     bool json = false;
   };
   auto opt = std::make_shared<Options>();
   add_input_file(cmd, opt->input, "torus sample file (H5MD), periodic in x and y");
   add_model_options(cmd, opt->model);
   cmd->add_option("--strain", opt->strain, "amplitude of the +- strains (central differences)")->capture_default_str();
+  auto* xx = cmd->add_option("--strain-xx", opt->strain_xx,
+                             "with --strain-yy: pre-strain F0 = diag(1 + exx, 1 + eyy) of the torus as stored, for "
+                             "the incremental moduli and the strained Rayleigh speed along x");
+  auto* yy = cmd->add_option("--strain-yy", opt->strain_yy, "pre-strain along y (a fracture strip at Delta: Delta/W)");
   cmd->add_flag("--json", opt->json, "print a JSON record");
-  cmd->callback([opt] {
+  cmd->callback([opt, xx, yy] {
     validate(opt->model);
     const Sample sample = read_sample(opt->input);
     if (!(sample.network.box.periodic[0] && sample.network.box.periodic[1]))
@@ -51,6 +59,15 @@ void add_elastic(CLI::App& app) {
     const ElasticConstants measured = measure_elastic(sample.network, opt->model, opt->strain);
     const bool honeycomb = made_by(sample.parameters, "honeycomb");
     const ElasticConstants closed = honeycomb_elastic(opt->model);
+    const bool strained = xx->count() > 0 || yy->count() > 0;
+    if (!(1.0 + opt->strain_xx > 0.0 && 1.0 + opt->strain_yy > 0.0))
+      throw InputError(fmt::format("--strain-xx {} / --strain-yy {}: must be > -1", opt->strain_xx, opt->strain_yy));
+    IncrementalModuli A;
+    SurfaceWave wave;
+    if (strained) {
+      A = measure_incremental_moduli(sample.network, opt->model, {1.0 + opt->strain_xx, 0.0, 1.0 + opt->strain_yy});
+      wave = surface_wave(A);
+    }
     if (opt->json) {
       nlohmann::json record{{"atoms", sample.network.atom_count()}, {"strain", opt->strain}};
       for (const Field& f : kFields) {
@@ -59,6 +76,21 @@ void add_elastic(CLI::App& app) {
           record["closed_form"][f.name] = closed.*f.value;
           record["relative_deviation"][f.name] = (measured.*f.value - closed.*f.value) / std::abs(closed.*f.value);
         }
+      }
+      if (strained) {
+        nlohmann::json& s = record["strained"];
+        s["strain_xx"] = opt->strain_xx;
+        s["strain_yy"] = opt->strain_yy;
+        for (int i = 0; i < 2; ++i)
+          for (int j = 0; j < 2; ++j)
+            for (int k = 0; k < 2; ++k)
+              for (int l = 0; l < 2; ++l) s["A"][component(i, j, k, l)] = A.A[i][j][k][l];
+        s["sigma"] = {{"xx", A.sigma[0][0]}, {"yy", A.sigma[1][1]}, {"xy", A.sigma[0][1]}};
+        s["density"] = A.density;
+        s["c_R"] = wave.c_R;
+        s["c_limit"] = wave.c_limit;
+        s["off_axis"] = wave.off_axis;
+        s["c_R_over_unstrained"] = wave.c_R / measured.c_R;
       }
       print_json(record);
       return;
@@ -72,6 +104,19 @@ void add_elastic(CLI::App& app) {
       else
         say("{:<10} {:>14.8g}\n", f.name, measured.*f.value);
     }
+    if (!strained) return;
+    say("\npre-strain F0 = diag(1 + {:g}, 1 + {:g}) of the torus as stored; incremental moduli A_ijkl (current "
+        "configuration, prestress included):\n", opt->strain_xx, opt->strain_yy);
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2; ++j)
+        say("  {} {:>13.8g}  {} {:>13.8g}  {} {:>13.8g}  {} {:>13.8g}\n", component(i, j, 0, 0), A.A[i][j][0][0],
+            component(i, j, 0, 1), A.A[i][j][0][1], component(i, j, 1, 0), A.A[i][j][1][0], component(i, j, 1, 1),
+            A.A[i][j][1][1]);
+    say("sigma_xx {:.8g}, sigma_yy {:.8g}, sigma_xy {:.3g}; density {:.8g}\n", A.sigma[0][0], A.sigma[1][1],
+        A.sigma[0][1], A.density);
+    say("surface wave along x (free surface normal y): c_R_strained {:.8g} = {:.6f} c_R (unstrained {:.8g}); "
+        "limiting speed {:.8g}; off-axis moduli {:.2e} of the largest (dropped)\n", wave.c_R, wave.c_R / measured.c_R,
+        measured.c_R, wave.c_limit, wave.off_axis);
   });
 }
 

@@ -56,6 +56,8 @@ void add_summary(CLI::App& app) {
     const double delta = param("delta_resolved"), delta_G = param("delta_G"), c_R = param("c_R");
     const double ratio = delta / delta_G;  // NaN (shown as unknown / null) without Delta_G
     const double v_cR = r.v / c_R, v_err_cR = r.v_err / c_R;
+    // The Rayleigh speed of the uniformly strained strip (run files from before it was stored: unknown).
+    const double c_R_strained = param("c_R_strained"), v_cR_strained = r.v / c_R_strained;
     const bool moving = r.outcome != CrackOutcome::arrested && r.v > 0;
     const double dLdt_v = moving ? r.length_rate_mean / r.v : NAN;
     const double off_fraction = r.broken_total ? static_cast<double>(r.broken_off_midline) / r.broken_total : 0.0;
@@ -77,6 +79,10 @@ void add_summary(CLI::App& app) {
                   {"v_err", r.v_err},
                   {"v_over_cR", number_or_null(v_cR)},
                   {"v_over_cR_err", number_or_null(v_err_cR)},
+                  {"strain_yy", number_or_null(param("strain_yy"))},
+                  {"c_R_strained", number_or_null(c_R_strained)},
+                  {"v_over_cR_strained", number_or_null(v_cR_strained)},
+                  {"v_over_cR_strained_err", number_or_null(r.v_err / c_R_strained)},
                   {"window", {{"t0", r.window_t0}, {"t1", r.window_t1}, {"x0", r.window_x0}, {"x1", r.window_x1},
                               {"tip_points", r.window_points}}},
                   {"tip_x_final", r.tip_x_final},
@@ -105,6 +111,8 @@ void add_summary(CLI::App& app) {
       say("  v/c_R = {} +- {} (v = {:.4g} +- {:.2g}); steady window t = {:.4g}..{:.4g}, x = {:.4g}..{:.4g} ({} tip points)\n",
           shown(v_cR), shown(v_err_cR, "{:.2g}"), r.v, r.v_err, r.window_t0, r.window_t1, r.window_x0, r.window_x1,
           r.window_points);
+    say("  uniformly strained strip (strain_yy {}): c_R_strained = {}, v/c_R_strained = {}\n", shown(param("strain_yy")),
+        shown(c_R_strained), shown(v_cR_strained));
     say("  dL/dt / c_R: mean {}, RMS {} (moving regression over {:.4g}); (dL/dt)/v = {} (straight zigzag: 0.722)\n",
         shown(r.length_rate_mean / c_R), shown(r.length_rate_rms / c_R), r.smoothing_time, moving ? shown(dLdt_v) : std::string("n/a (arrested)"));
     say("  broken bonds {} (main path {}, off the midline {} = {:.3g}); branches {}, longest {:.4g}, macro-branch to the end: {}\n",
