@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # crnfrac fracture + summary end to end at 2 ranks: a crack running at 3 Delta_G in a 42 x 64
 # honeycomb strip runs through, straight, at dL/dt = 0.722 v; a driven start at Delta_G arrests
-# (a record, exit 0); bad input (not a run file, no seed, a window shorter than the transient, a
+# (a record, exit 0); the run stores the Rayleigh speed of the uniformly strained strip, the same
+# from the built-in honeycomb torus and from a torus given by the deck key 'torus', and a run file
+# without it summarises as unknown (null), never NaN; bad input (not a run file, no seed, a window shorter than the transient, a
 # run cut short while the crack still ran) gives one "crnfrac: error:" line and exit status 2.
 set -euo pipefail
 : "${CRNFRAC:?set CRNFRAC to the crnfrac binary}"
@@ -29,8 +31,36 @@ assert abs(r["delta_ratio"] - 3) < 1e-12
 assert 0.3 < r["v_over_cR"] < 1.5
 assert abs(r["dLdt_over_v"] / 0.7217 - 1) < 0.1
 assert r["off_midline_bonds"] == 0 and r["branches"]["count"] == 0
+# Stretched by strain_yy = Delta/W the lattice is stiffer: c_R_strained > c_R, and v/c_R_strained = v/c_R_strained.
+print(f"  strain_yy = {r['strain_yy']:.4f}: c_R_strained / c_R = {r['c_R_strained'] / r['c_R']:.4f}, "
+      f"v/c_R_strained = {r['v_over_cR_strained']:.4f}")
+assert abs(r["strain_yy"] - 3 * r["delta_G"] / 124) < 1e-12  # W = 124 for 42 levels
+assert 1.05 < r["c_R_strained"] / r["c_R"] < 1.3
+assert abs(r["v_over_cR_strained"] - r["v"] / r["c_R_strained"]) < 1e-12
 PY
 then echo "ok   running crack"; else fail "running crack summary"; cat summary.json; fi
+
+# The deck key 'torus' (here a honeycomb torus file) gives the same c_R_strained as the built-in one.
+"$CRNFRAC" lattice --width 8 --length 4 --periodic-y -o torus.h5 >/dev/null
+"${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" --set delta_ratio=3 --set steps=0 --set torus=torus.h5 -o torus_run.h5 \
+  2>/dev/null >/dev/null
+if $py - run.h5 torus_run.h5 <<'PY'
+import h5py, sys
+a, b = (h5py.File(f)["parameters"].attrs for f in sys.argv[1:])
+assert abs(a["c_R_strained"] / b["c_R_strained"] - 1) < 1e-9, (a["c_R_strained"], b["c_R_strained"])
+PY
+then echo "ok   torus key"; else fail "torus key"; fi
+
+# A run file from before c_R_strained was stored: unknown in the text, null in JSON, no NaN.
+cp run.h5 old.h5
+$py -c "import h5py; f = h5py.File('old.h5', 'r+'); [f['parameters'].attrs.__delitem__(k) for k in ('c_R_strained', 'strain_yy')]"
+if "$CRNFRAC" summary old.h5 --json >old.json && "$CRNFRAC" summary old.h5 >old.txt && ! grep -qi nan old.json old.txt &&
+   grep -q "c_R_strained = unknown" old.txt && $py - old.json <<'PY'
+import json, sys
+r = json.load(open(sys.argv[1]))
+assert r["v_over_cR_strained"] is None and r["c_R_strained"] is None and r["v_over_cR"] > 0, r
+PY
+then echo "ok   old run file without c_R_strained"; else fail "old run file without c_R_strained"; fi
 
 # A driven start at Delta_G: the crack is cut 40 ahead, then stops: outcome arrested, v = 0.
 "${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" --set delta_ratio=1 --set steps=5000 --set drive_speed=1 \
