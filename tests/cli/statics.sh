@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # crnfrac elastic and griffith end to end on honeycombs: the measured constants match the closed
 # forms (physics.md section 2), Delta_G (total grip displacement) of the 82-level strip is 9.186
-# with the continuum value within 1%, and the moduli source rules of `griffith` hold.
+# with the continuum value within 1%, the strained Rayleigh speed (--strain-yy) is the closed-form
+# c_R at zero strain and larger when stretched, and the moduli source rules of `griffith` hold.
 set -euo pipefail
 : "${CRNFRAC:?set CRNFRAC to the crnfrac binary}"
 py=/usr/bin/python3
@@ -26,6 +27,23 @@ assert abs(g["delta_G_continuum"] / g["delta_G_discrete"] - 1) < 1e-2
 assert g["delta_G"] == g["delta_G_discrete"]
 print("ok   elastic and griffith JSON: B %.6f mu %.6f c_R %.5f, Delta_G %.4f / %.4f" %
       (e["B"], e["mu"], e["c_R"], g["delta_G_discrete"], g["delta_G_continuum"]))
+PY
+
+"$CRNFRAC" elastic torus.h5 --strain-yy 0 --json >strained0.json
+"$CRNFRAC" elastic torus.h5 --strain-yy 0.0753 --json >strained2.json  # 2 Delta_G over W = 244
+"$CRNFRAC" elastic torus.h5 --strain-yy 0.0753 >strained2.txt
+grep -q "c_R_strained" strained2.txt
+"$py" - <<'PY'
+import json
+z, s = (json.load(open(f)) for f in ("strained0.json", "strained2.json"))
+assert abs(z["strained"]["c_R"] / z["closed_form"]["c_R"] - 1) < 1e-6, z["strained"]
+assert abs(z["strained"]["c_limit"] / z["closed_form"]["c_t"] - 1) < 1e-6, z["strained"]
+t = s["strained"]
+A = t["A"]
+assert abs(A["A1212"] - A["A1221"] - t["sigma"]["yy"]) < 1e-6 and t["sigma"]["yy"] > 0.01, t
+assert 1.03 < t["c_R_over_unstrained"] < 1.15 and t["c_R"] < t["c_limit"], t
+print("ok   strained Rayleigh speed: %.6f at zero strain (closed form %.6f), %.4f c_R at strain_yy 0.0753" %
+      (z["strained"]["c_R"], z["closed_form"]["c_R"], t["c_R_over_unstrained"]))
 PY
 
 # expect_status STATUS NEEDLE -- ARGS...: crnfrac ARGS exits with STATUS and stderr names NEEDLE.
