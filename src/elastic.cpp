@@ -7,6 +7,7 @@
 #include <numbers>
 
 #include "crnfrac/error.hpp"
+#include "crnfrac/integrator.hpp"
 #include "crnfrac/relax.hpp"
 
 namespace crnfrac {
@@ -119,6 +120,10 @@ IncrementalModuli measure_incremental_moduli(const Network& torus, const Model& 
   RelaxOptions fixed_box;
   fixed_box.force_tolerance = options.force_tolerance;
   const RelaxedState current = relax_deformed(torus, angles, model, F0, fixed_box);
+  // Past eps a bond carries no force: the moduli would be those of a partly broken network.
+  if (const double stretch = max_stretch(current.net, model); stretch >= 1.0)
+    throw InputError(fmt::format("incremental moduli: the deformed, relaxed torus has a bond at {:.4g} eps: it would break",
+                                 stretch));
 
   IncrementalModuli out;
   out.sigma[0][0] = current.stress.xx;

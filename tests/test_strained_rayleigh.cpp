@@ -211,8 +211,9 @@ TEST(IncrementalModuli, StretchedHoneycombStiffens) {
   }
 }
 
-TEST(IncrementalModuli, RejectsNonTorusAndBadProbe) {
+TEST(IncrementalModuli, RejectsNonTorusBadProbeAndBrokenBonds) {
   const Model model;
   EXPECT_THROW(measure_incremental_moduli(make_honeycomb({.width = 8, .length = 4}), model, {}), InputError);
   EXPECT_THROW(measure_incremental_moduli(honeycomb_torus(Orientation::zigzag), model, {}, {.probe = 0.5}), InputError);
+  EXPECT_THROW(measure_incremental_moduli(honeycomb_torus(Orientation::zigzag), model, {1.0, 0.0, 1.3}), InputError);
 }

@@ -51,7 +51,8 @@ struct IncrementalOptions {
 // for a stress-free one) by F0, relaxes the atoms at fixed box, then takes central differences of
 // the relaxed nominal stress P = J sigma G^-T under probes G = 1 +- h e_k e_l. The box holds only
 // upper-triangular cells, so each probe G = Q T (QR, Q a rotation) is applied as T and
-// P(G) = Q P(T) by rotation invariance. Throws InputError for a non-torus or a probe outside (0, 0.01).
+// P(G) = Q P(T) by rotation invariance. Throws InputError for a non-torus, a probe outside
+// (0, 0.01), or a bond of the relaxed deformed state past eps.
 IncrementalModuli measure_incremental_moduli(const Network& torus, const Model& model, const Deformation& F0,
                                              const IncrementalOptions& options = {});
 
