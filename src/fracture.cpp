@@ -314,7 +314,6 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   const double delta = config.delta ? *config.delta : *config.delta_ratio * result.delta_G;
   result.delta = delta;
   result.strain_yy = delta / W;
-  result.c_R_strained = strained_rayleigh_speed(torus, model, result.strain_yy, comm);
   const double crack_length = config.crack_length < 0 ? W : config.crack_length;
   const double margin = config.stop_margin < 0 ? 0.25 * W : config.stop_margin;
   // Free ends: one tip running right from the seed at the left end. Periodic x: the seed has a
@@ -336,6 +335,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
                                  "bonds would break before the crack runs; use a smaller delta (this sample holds about {:.4g})",
                                  delta, delta / result.delta_G, stretch,
                                  delta * (model.break_ratio - 1.0) / (stretch * model.break_ratio - 1.0)));
+  result.c_R_strained = strained_rayleigh_speed(torus, model, result.strain_yy, comm);
   std::vector<std::uint8_t> seed = seed_crack(start, crack_length);
   const std::vector<std::pair<double, std::int32_t>> driven =
       config.drive_speed > 0 ? driven_bonds(start, seed, crack_length + config.drive_length)
@@ -398,10 +398,12 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
     say(fmt::format("Delta = {:.6g} (Delta_G = {:.6g}, ratio {:.4g}), W = {:.6g}, seed crack {:.4g} ({} bonds), c_R = {:.5g}, "
                     "dt = {} (limit {:.3g})\n", delta, result.delta_G, delta / result.delta_G, W, crack_length, seeded,
                     result.c_R, config.dt, dt_max));
-    say(std::isfinite(result.c_R_strained)
-            ? fmt::format("uniformly strained strip (strain_yy = {:.4g}): c_R_strained = {:.5g} = {:.4f} c_R\n",
-                          result.strain_yy, result.c_R_strained, result.c_R_strained / result.c_R)
-            : std::string("c_R_strained unknown: no torus for the strained strip (set 'torus' in the deck)\n"));
+    if (std::isfinite(result.c_R_strained))
+      say(fmt::format("uniformly strained strip (strain_yy = {:.4g}): c_R_strained = {:.5g}{}\n", result.strain_yy,
+                      result.c_R_strained,
+                      std::isfinite(result.c_R) ? fmt::format(" ({:.4f} c_R)", result.c_R_strained / result.c_R) : ""));
+    else if (!torus)
+      say("c_R_strained unknown: no torus for the strained strip (set 'torus' in the deck)\n");
   }
 
   ObservableSeries series;
