@@ -51,6 +51,15 @@ assert abs(a["c_R_strained"] / b["c_R_strained"] - 1) < 1e-9, (a["c_R_strained"]
 PY
 then echo "ok   torus key"; else fail "torus key"; fi
 
+# A strip that is neither a honeycomb by its /parameters nor given a torus: c_R_strained unknown (NaN in /parameters).
+"$CRNFRAC" export strip.h5 -o strip.data >/dev/null
+"$CRNFRAC" import strip.data -o imported.h5 >/dev/null
+"${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" --set sample=imported.h5 --set delta=10 --set steps=0 -o imported_run.h5 \
+  2>imported.txt >/dev/null
+if grep -q "c_R_strained unknown" imported.txt &&
+   $py -c "import h5py, math; assert math.isnan(h5py.File('imported_run.h5')['parameters'].attrs['c_R_strained'])"
+then echo "ok   no torus: c_R_strained unknown"; else fail "no torus"; cat imported.txt; fi
+
 # A run file from before c_R_strained was stored: unknown in the text, null in JSON, no NaN.
 cp run.h5 old.h5
 $py -c "import h5py; f = h5py.File('old.h5', 'r+'); [f['parameters'].attrs.__delitem__(k) for k in ('c_R_strained', 'strain_yy')]"
