@@ -130,7 +130,6 @@ IncrementalModuli measure_incremental_moduli(const Network& torus, const Model& 
   out.sigma[1][1] = current.stress.yy;
   out.sigma[0][1] = out.sigma[1][0] = current.stress.xy;
   out.density = static_cast<double>(torus.atom_count()) * model.mass / current.net.box.area();
-  out.strain_probe = h;
 
   using Matrix = std::array<std::array<double, 2>, 2>;
   // Nominal stress P = J sigma G^-T (per area of the current state) after the probe G.

@@ -39,7 +39,6 @@ struct IncrementalModuli {
   double A[2][2][2][2] = {};
   double sigma[2][2] = {};  // Cauchy stress of the deformed, relaxed state (tension positive)
   double density = 0.0;     // mass per current area
-  double strain_probe = 0.0;
 };
 
 struct IncrementalOptions {
