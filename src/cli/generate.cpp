@@ -135,6 +135,7 @@ void add_generate(CLI::App& app) {
           params["c_l"] = c.c_l;
           params["c_t"] = c.c_t;
           params["c_R"] = c.c_R;
+          params["density"] = c.density;  // of the torus: the strip's grip-to-grip area is a little smaller
         }
         Network out = result.torus;
         params["periodic_y"] = std::int64_t{opt->periodic_y};
