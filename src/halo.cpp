@@ -17,7 +17,7 @@ namespace {
 // The terms a rank needs: every angle with an owned atom, every bond with an owned end or in
 // such an angle. Their atoms are the owned atoms plus ghosts at most two bonds away.
 struct NeededTerms {
-  std::vector<std::int32_t> bonds, angles;
+  std::vector<std::int32_t> bonds;
   std::vector<std::int32_t> ghosts;  // ascending global index
 };
 
@@ -25,12 +25,9 @@ NeededTerms needed_terms(const Network& net, const std::vector<Angle>& angles, c
                          int rank) {
   NeededTerms out;
   std::vector<std::uint8_t> bond_needed(net.bond_count(), 0), atom_needed(net.atom_count(), 0);
-  for (std::size_t a = 0; a < angles.size(); ++a) {
-    const Angle& g = angles[a];
-    if (owner[g.vertex] == rank || owner[g.end1] == rank || owner[g.end2] == rank) {
-      out.angles.push_back(static_cast<std::int32_t>(a));
+  for (const Angle& g : angles) {
+    if (owner[g.vertex] == rank || owner[g.end1] == rank || owner[g.end2] == rank)
       bond_needed[g.bond1] = bond_needed[g.bond2] = 1;
-    }
   }
   for (std::size_t b = 0; b < net.bond_count(); ++b) {
     const auto [i, j] = net.bonds[b];
@@ -58,7 +55,6 @@ LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& ang
   d.owned = static_cast<std::int32_t>(d.global_atom.size());
   d.global_atom.insert(d.global_atom.end(), mine.ghosts.begin(), mine.ghosts.end());
   d.global_bond = mine.bonds;
-  d.global_angle = mine.angles;
 
   std::set<int> ghost_owners;
   for (auto g : mine.ghosts) ghost_owners.insert(owner[g]);

@@ -265,7 +265,7 @@ void Dynamics::force_break(std::span<const std::int32_t> global_bonds) {
 std::size_t Dynamics::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   return kernel_.memory_bytes() + bytes(state_.x) * 4 + bytes(fx_) + bytes(fy_) + bytes(dt_over_m_) +
-         bytes(bond_mid_x_) + bytes(break_step_) + bytes(domain_.global_atom) + bytes(domain_.global_bond) + bytes(domain_.global_angle);
+         bytes(bond_mid_x_) + bytes(break_step_) + bytes(domain_.global_atom) + bytes(domain_.global_bond);
 }
 
 double stable_dt(const Model& model, double eta) {

@@ -18,7 +18,6 @@ struct LocalDomain {
   std::int32_t owned = 0;                  // local atoms [0, owned) are owned, the rest are ghosts
   std::vector<std::int32_t> global_atom;   // global index of every local atom, ascending in each part
   std::vector<std::int32_t> global_bond;   // ascending global indices of the bonds held here
-  std::vector<std::int32_t> global_angle;  // ascending indices into the global angle list
   struct Neighbour {
     int rank = 0;
     std::vector<std::int32_t> send;  // owned local atoms the neighbour holds as ghosts

@@ -1,12 +1,14 @@
 #pragma once
 // The fast force kernel of the fracture engine on one rank's LocalDomain. Positions and
-// velocities are structure-of-arrays. A bond pass evaluates every bond once (separation, 1/r,
-// force coefficient); a vertex pass then evaluates, at every local atom, all angles it is the
-// vertex of, from its bond slots in global bond order, and sums their force on the atom itself
-// (with its bond forces) and on each neighbour; finally every owned atom adds its neighbours'
-// contributions in its bond-slot order. Every sum runs in an order fixed by the global topology
-// and every term depends only on the bitwise-identical positions of its atoms, so forces do not
-// depend on the rank count.
+// velocities are structure-of-arrays; the topology is stored per atom in bond slots (the atom's
+// bonds in global adjacency order, padded to the global maximum degree), slot-major. One vertex
+// pass visits every local atom v: it evaluates v's bonds from the positions (break check,
+// spring + dashpot) and all angles v is the vertex of, writes the force on v itself (owned v)
+// and the force of its angles on each neighbour (its "pushes"); a gather then adds to every owned
+// atom its neighbours' pushes in its slot order. A bond is evaluated at both of its ends, from
+// exactly negated separations, so both ends see the same r and break it in the same call. Every
+// sum runs in an order fixed by the global topology and every term depends only on the
+// bitwise-identical positions of its atoms, so forces do not depend on the rank count.
 #include <cstdint>
 #include <span>
 #include <vector>
@@ -29,7 +31,8 @@ struct AtomState {
   void resize(std::size_t n) { x.resize(n); y.resize(n); vx.resize(n); vy.resize(n); }
 };
 
-struct LocalEnergy {  // sums over the terms this rank counts (bond: owner of its first atom; angle: of its vertex)
+// Sums over the terms this rank counts: half of every bond at each owned end, angles at owned vertices.
+struct LocalEnergy {
   double bond = 0.0, angle = 0.0;
 };
 
@@ -51,47 +54,41 @@ public:
   void set_accumulators(double dissipation_sum, double removed);  // restart: totals (give 0 on all but one rank)
   void set_broken(std::span<const std::uint8_t> local_broken);      // one flag per local bond
 
-  std::size_t bond_count() const { return i0_.size(); }
-  std::size_t angle_count() const { return bond1_.size(); }
+  std::size_t bond_count() const { return broken_.size(); }
   bool broken(std::size_t local_bond) const { return broken_[local_bond] != 0; }
   bool counted_bond(std::size_t local_bond) const { return bond_counted_[local_bond] != 0; }
-  std::int64_t broken_counted() const;  // broken bonds this rank counts
+  std::int64_t broken_counted() const;  // broken bonds this rank counts (owner of the first atom)
   // Bonds that broke in the last compute() (local bond indices).
   const std::vector<std::int32_t>& last_breaks() const { return last_breaks_; }
   std::size_t memory_bytes() const;
 
 private:
-  void record_breaks();
+  void record_breaks(const AtomState& s);
+  // Separation from local atom v to its slot-k neighbour (periodic image included).
+  double slot_dx(const AtomState& s, std::size_t k, std::size_t v) const;
+  double slot_dy(const AtomState& s, std::size_t k, std::size_t v) const;
+  double angle_energy(const AtomState& s, std::size_t k, std::size_t l, std::size_t v) const;
 
   const LocalDomain& domain_;
   KernelParams p_;
   Box box_;
-  // bonds (local atom indices; image: periodic images to add to x[i1] - x[i0]). The per-bond
-  // arrays of this call have one extra dummy bond at [nb] (broken, unit length) for padding.
-  std::vector<std::int32_t> i0_, i1_;
-  std::vector<std::int8_t> image_x_, image_y_;
-  std::vector<double> live_;             // 1 intact, 0 broken: multiplies the bond's force
-  std::vector<std::uint8_t> broken_;     // persistent flag, kept in step with live_
+  std::size_t local_ = 0;  // local atoms (owned + ghosts)
+  int slots_ = 0;          // 3 or 4
+  // Slot k of local atom v at [k * local_ + v]. A padding slot (degree below slots_, or a ghost's
+  // bond beyond the halo) points at v's own image one box length away along x and is dead.
+  std::vector<std::int32_t> neighbour_;
+  std::vector<std::int8_t> image_x_, image_y_;  // periodic images to add to x[neighbour] - x[v]
+  std::vector<std::uint8_t> live_;              // 1 while the slot's bond is intact
+  std::vector<std::int32_t> slot_bond_;         // local bond index, -1 for padding (breaks, energy)
+  // Slot pair p = (k, l), k < l, of v at [p * local_ + v]: 1 if the global angle list has that angle.
+  std::vector<std::uint8_t> present_;
+  std::vector<double> self_x_, self_y_;         // force on v of its bonds and of its angles
+  std::vector<double> push_x_, push_y_;         // force of v's angles on its slot-k neighbour; a zero at the end
+  std::vector<std::int32_t> gather_entry_;      // owned atom i, slot k: its entry in push_ at [k * owned + i]
+  std::vector<double> work_;                    // per local atom: dashpot power summed over calls (owned count)
+  // per local bond
+  std::vector<std::uint8_t> broken_;            // persistent flag, kept in step with live_
   std::vector<std::uint8_t> bond_counted_;
-  std::vector<double> dx_, dy_, inv_r_, dvx_, dvy_;  // per-bond separation, 1/r (and relative velocity) of this call
-  std::vector<double> bond_f_;               // force on the first atom / separation
-  std::vector<double> bond_work_;            // dashpot power summed over calls
-  // angles as held by the domain (sign: +1 if the bond points away from the vertex); for the
-  // energy and the breaks only
-  std::vector<std::int32_t> bond1_, bond2_;
-  std::vector<std::int8_t> sign1_, sign2_;
-  std::vector<std::uint8_t> angle_counted_;
-  // vertex pass, slot-major over all local atoms v (nl of them): bond slot k of v at [k * nl + v]
-  // (global bond order, padded to the global maximum degree with the dummy bond), angle of the
-  // slot pair p at [p * nl + v] (present if the global angle list has it)
-  int slots_ = 0;
-  std::vector<std::int32_t> vertex_bond_;
-  std::vector<std::int8_t> vertex_sign_;   // +1 if the bond's first atom is v
-  std::vector<std::uint8_t> pair_present_;
-  std::vector<double> self_x_, self_y_;    // force on v of its bonds and of its angles
-  std::vector<double> push_x_, push_y_;    // force of v's angles on its slot-k neighbour; a zero at the end
-  std::vector<double> angle_work_;         // damped 3-body power per (pair, vertex), summed over calls
-  std::vector<std::int32_t> gather_entry_; // owned atom i, slot k: its entry in push_ at [k * owned + i]
   double dissipation_offset_ = 0.0, removed_ = 0.0;
   std::vector<std::int32_t> last_breaks_;
 };

@@ -1,5 +1,7 @@
 // crnfrac bench: the fracture engine's MD loop (breaking and Kelvin viscosity on) on a honeycomb
 // strip or a sample file, timed without setup; prints atom-steps/s in total and per rank.
+#include <ctime>
+
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "crnfrac/integrator.hpp"
@@ -7,6 +9,15 @@
 #include "crnfrac/sample_io.hpp"
 
 namespace crnfrac::cli {
+namespace {
+
+double cpu_seconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+}  // namespace
 
 void add_bench(CLI::App& app) {
   auto* cmd = app.add_subcommand("bench", "time the fracture MD loop (atom-steps/s) on a honeycomb strip or a sample");
@@ -45,10 +56,14 @@ void add_bench(CLI::App& app) {
     for (int s = 0; s < 20; ++s) dyn.step();  // warm up caches and the network
     const double force0 = dyn.force_seconds(), halo0 = dyn.halo_seconds();
     MPI_Barrier(MPI_COMM_WORLD);
-    const double t0 = MPI_Wtime();
+    const double t0 = MPI_Wtime(), cpu0 = cpu_seconds();
     for (std::int64_t s = 0; s < opt->steps; ++s) dyn.step();
+    const double cpu = cpu_seconds() - cpu0;  // this rank's CPU time: on a shared machine, wall time is not ours
     MPI_Barrier(MPI_COMM_WORLD);
     const double seconds = MPI_Wtime() - t0;
+    double cpu_max = 0.0;
+    MPI_Allreduce(&cpu, &cpu_max, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+    const double cpu_rate = static_cast<double>(net.atom_count()) * opt->steps / cpu_max;  // per rank-CPU-second
     const Observables o = dyn.observe();
     const int ranks = mpi_size();
     const double rate = static_cast<double>(net.atom_count()) * opt->steps / seconds;
@@ -61,6 +76,7 @@ void add_bench(CLI::App& app) {
     if (opt->json) {
       print_json({{"atoms", net.atom_count()}, {"ranks", ranks}, {"steps", opt->steps}, {"seconds", seconds},
                   {"atom_steps_per_s", rate}, {"atom_steps_per_s_per_rank", rate / ranks},
+                  {"cpu_seconds_max", cpu_max}, {"atom_steps_per_cpu_s", cpu_rate},
                   {"force_seconds_rank0", force}, {"halo_seconds_rank0", halo},
                   {"engine_bytes_per_atom", mem_total / net.atom_count()}, {"broken_bonds", o.broken_bonds},
                   {"edge_cut", partition.edge_cut}, {"imbalance", partition.imbalance},
@@ -70,6 +86,8 @@ void add_bench(CLI::App& app) {
           net.bond_count(), ranks, opt->steps, p.dt, p.kernel.eta);
       say("  loop {:.3f} s: {:.4g} atom-steps/s ({:.4g} per rank); rank 0: forces {:.3f} s, halo {:.3f} s\n", seconds,
           rate, rate / ranks, force, halo);
+      say("  loop CPU time {:.3f} s (slowest rank): {:.4g} atom-steps per CPU second of the slowest rank\n", cpu_max,
+          cpu_rate);
       say("  engine memory {:.0f} bytes/atom; {} bonds broken; edge cut {}, imbalance {:.2f}%, ghost atoms per rank {}..{}\n",
           mem_total / net.atom_count(), o.broken_bonds, partition.edge_cut, 100 * partition.imbalance, ghost_min, ghost_max);
     }
