@@ -1,6 +1,7 @@
 #include "crnfrac/md_kernel.hpp"
 
 #include <algorithm>
+#include <climits>
 #include <cmath>
 #include <stdexcept>
 
@@ -10,6 +11,29 @@ namespace {
 // Index of the slot pair (k, l), k < l, among the pairs (0,1), (0,2), ..., (1,2), ... of `slots`.
 constexpr std::size_t pair_index(std::size_t k, std::size_t l, std::size_t slots) {
   return k * slots - k * (k + 1) / 2 + (l - k - 1);
+}
+
+// The hot loops run over chunks of kChunk atoms (their per-chunk data fit the L1 cache).
+constexpr std::size_t kChunk = 64;
+constexpr std::size_t chunk_count(std::size_t n) { return (n + kChunk - 1) / kChunk; }
+constexpr std::int32_t kGatheredRun = INT32_MIN;
+
+// Per chunk of every row of `index` (rows of `length` entries): the offset d if the chunk's
+// entries are i + d for its atoms i (a run of constant offset: contiguous loads), else kGatheredRun.
+// Lattice-ordered atoms have long such runs; disordered ones fall back to gathers.
+std::vector<std::int32_t> constant_offset_runs(const std::vector<std::int32_t>& index, std::size_t length) {
+  const std::size_t rows = length == 0 ? 0 : index.size() / length, chunks = chunk_count(length);
+  std::vector<std::int32_t> run(rows * chunks, kGatheredRun);
+  for (std::size_t k = 0; k < rows; ++k)
+    for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
+      const std::size_t first = chunk * kChunk, end = std::min(length, first + kChunk);
+      const std::int64_t d = static_cast<std::int64_t>(index[k * length + first]) - static_cast<std::int64_t>(first);
+      bool constant = true;
+      for (std::size_t i = first; i < end && constant; ++i)
+        constant = static_cast<std::int64_t>(index[k * length + i]) - static_cast<std::int64_t>(i) == d;
+      if (constant) run[k * chunks + chunk] = static_cast<std::int32_t>(d);
+    }
+  return run;
 }
 
 }  // namespace
@@ -102,6 +126,8 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
       gather_entry_[k * owned + i] = static_cast<std::int32_t>(s * nl + n);
     }
   }
+  neighbour_run_ = constant_offset_runs(neighbour_, nl);
+  gather_run_ = constant_offset_runs(gather_entry_, static_cast<std::size_t>(owned));
 }
 
 namespace {
@@ -112,8 +138,56 @@ struct Coefficients {
   double k_t, c0, eta;           // angles
 };
 
-// The hot loops are free functions so that __restrict on their parameters lets GCC vectorise
-// them (gathers through the index arrays, sqrt and divide in vector registers).
+// Where a chunk's index row is v + offset for every atom v of the chunk, the loop loads
+// contiguously; elsewhere it gathers through the index array. Both give the same values, and the
+// arithmetic is the same code, so a chunk boundary (which differs between ranks) changes nothing.
+struct Gathered {
+  const std::int32_t* __restrict index;  // of the chunk's first atom
+  std::int64_t operator()(std::size_t j) const { return index[j]; }
+};
+struct Offset {
+  std::int64_t first;  // index of the chunk's first atom
+  std::int64_t operator()(std::size_t j) const { return first + static_cast<std::int64_t>(j); }
+};
+
+// The bonds of slot k of the chunk's m atoms (first atom `first`, entries [e0, e0 + m)): break
+// check, spring + dashpot force on v added to the chunk's self force, dashpot power, and the bond
+// vectors, 1/r, liveness (and relative velocities) for the angle loops. Returns the slots that died.
+template <bool Damped, typename Neighbour>
+std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighbour neighbour,
+                        const double* __restrict x, const double* __restrict y, const double* __restrict vx,
+                        const double* __restrict vy, const std::int8_t* __restrict image_x,
+                        const std::int8_t* __restrict image_y, std::uint8_t* __restrict live, const Coefficients& c,
+                        double* __restrict ux, double* __restrict uy, double* __restrict iu, double* __restrict lu,
+                        double* __restrict wx, double* __restrict wy, double* __restrict sx, double* __restrict sy,
+                        double* __restrict power) {
+  std::int64_t died = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::size_t v = first + j, e = e0 + j;
+    const std::int64_t n = neighbour(j);
+    const double dx = x[n] - x[v] + (image_x[e] * c.lx + image_y[e] * c.tilt);
+    const double dy = y[n] - y[v] + image_y[e] * c.ly;
+    const double r2 = dx * dx + dy * dy;
+    const double was = live[e];
+    const double now = r2 > c.eps2 ? 0.0 : was;
+    live[e] = now != 0.0;
+    died += was != now;
+    const double inv_r = 1.0 / std::sqrt(r2);
+    const double r = r2 * inv_r;
+    const double dvx = vx[n] - vx[v], dvy = vy[n] - vy[v];
+    const double rdot = (dx * dvx + dy * dvy) * inv_r;
+    const double bf = (c.k_r * (r - c.a0) + c.eta_k * rdot) * inv_r * now;
+    ux[j] = dx;
+    uy[j] = dy;
+    iu[j] = inv_r;
+    lu[j] = now;
+    if constexpr (Damped) { wx[j] = dvx; wy[j] = dvy; }
+    sx[j] += bf * dx;
+    sy[j] += bf * dy;
+    power[j] += now * c.eta_k * rdot * rdot;
+  }
+  return died;
+}
 
 // Vertex pass over the local atoms. At every atom v: the break check, spring and dashpot of each
 // bond slot; the angle forces k_theta (c - c0 [+ eta dc/dt]) dc/dr on each of its neighbours
@@ -128,12 +202,10 @@ struct Coefficients {
 // One loop over everything would hold too many values per atom for the vector registers (GCC
 // spilled most of them); short loops keep each in registers. Every atom's sums still run over
 // its slots and then its slot pairs in order, so the result is that of the one-loop form.
-constexpr std::size_t kChunk = 64;
-
 template <int S, bool Damped>
-int vertex_pass(std::size_t nl, const double* __restrict x,
-                const double* __restrict y, const double* __restrict vx, const double* __restrict vy,
-                const std::int32_t* __restrict nbr, const std::int8_t* __restrict image_x,
+int vertex_pass(std::size_t nl, const double* __restrict x, const double* __restrict y,
+                const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict nbr,
+                const std::int32_t* __restrict run, const std::int8_t* __restrict image_x,
                 const std::int8_t* __restrict image_y, std::uint8_t* __restrict live,
                 const std::uint8_t* __restrict present, const Coefficients c, double* __restrict self_x,
                 double* __restrict self_y, double* __restrict push_x, double* __restrict push_y,
@@ -142,39 +214,21 @@ int vertex_pass(std::size_t nl, const double* __restrict x,
     double ux[S][kChunk], uy[S][kChunk], iu[S][kChunk], lu[S][kChunk], wx[S][kChunk], wy[S][kChunk];
     double px[S][kChunk], py[S][kChunk], sx[kChunk], sy[kChunk], power[kChunk];
   } ch;
+  const std::size_t chunks = chunk_count(nl);
   std::int64_t died = 0;
-  for (std::size_t first = 0; first < nl; first += kChunk) {
+  for (std::size_t chunk = 0, first = 0; first < nl; ++chunk, first += kChunk) {
     const std::size_t m = std::min(kChunk, nl - first);
     for (std::size_t j = 0; j < m; ++j) ch.sx[j] = ch.sy[j] = ch.power[j] = 0.0;
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
-      const std::size_t row = k * nl + first;
-      for (std::size_t j = 0; j < m; ++j) {
-        const std::size_t v = first + j, e = row + j;
-        const std::int32_t n = nbr[e];
-        const double dx = x[n] - x[v] + (image_x[e] * c.lx + image_y[e] * c.tilt);
-        const double dy = y[n] - y[v] + image_y[e] * c.ly;
-        const double r2 = dx * dx + dy * dy;
-        const double was = live[e];
-        const double now = r2 > c.eps2 ? 0.0 : was;
-        live[e] = now != 0.0;
-        died += was != now;
-        const double inv_r = 1.0 / std::sqrt(r2);
-        const double r = r2 * inv_r;
-        const double dvx = vx[n] - vx[v], dvy = vy[n] - vy[v];
-        const double rdot = (dx * dvx + dy * dvy) * inv_r;
-        const double bf = (c.k_r * (r - c.a0) + c.eta_k * rdot) * inv_r * now;
-        ch.ux[k][j] = dx;
-        ch.uy[k][j] = dy;
-        ch.iu[k][j] = inv_r;
-        ch.lu[k][j] = now;
-        if constexpr (Damped) { ch.wx[k][j] = dvx; ch.wy[k][j] = dvy; }
-        ch.sx[j] += bf * dx;
-        ch.sy[j] += bf * dy;
-        ch.power[j] += now * c.eta_k * rdot * rdot;
-        ch.px[k][j] = 0.0;
-        ch.py[k][j] = 0.0;
-      }
+      const std::size_t e0 = k * nl + first;
+      const std::int32_t offset = run[k * chunks + chunk];
+      auto bonds = [&](auto neighbour) {
+        return slot_bonds<Damped>(m, first, e0, neighbour, x, y, vx, vy, image_x, image_y, live, c, ch.ux[k], ch.uy[k],
+                                  ch.iu[k], ch.lu[k], ch.wx[k], ch.wy[k], ch.sx, ch.sy, ch.power);
+      };
+      died += offset == kGatheredRun ? bonds(Gathered{nbr + e0}) : bonds(Offset{static_cast<std::int64_t>(first) + offset});
+      for (std::size_t j = 0; j < m; ++j) ch.px[k][j] = ch.py[k][j] = 0.0;
     }
     for (std::size_t j = 0; j < m; ++j) ch.power[j] *= 0.5;
     int p = 0;
@@ -224,20 +278,36 @@ int vertex_pass(std::size_t nl, const double* __restrict x,
   return static_cast<int>(died);
 }
 
+// Adds the pushes of slot row `entry` (one chunk of m owned atoms) to their forces.
+template <typename Entry>
+void add_pushes(std::size_t m, Entry entry, const double* __restrict push_x, const double* __restrict push_y,
+                double* __restrict fx, double* __restrict fy) {
+  for (std::size_t j = 0; j < m; ++j) {
+    fx[j] += push_x[entry(j)];
+    fy[j] += push_y[entry(j)];
+  }
+}
+
 // Every owned atom: its self force, then the pushes of its neighbours in its bond-slot order.
 template <int S>
-void gather(std::size_t owned, const std::int32_t* __restrict entry, const double* __restrict self_x,
-            const double* __restrict self_y, const double* __restrict push_x, const double* __restrict push_y,
-            double* __restrict fx, double* __restrict fy) {
-  for (std::size_t i = 0; i < owned; ++i) {
-    double sx = self_x[i], sy = self_y[i];
+void gather(std::size_t owned, const std::int32_t* __restrict entry, const std::int32_t* __restrict run,
+            const double* __restrict self_x, const double* __restrict self_y, const double* __restrict push_x,
+            const double* __restrict push_y, double* __restrict fx, double* __restrict fy) {
+  const std::size_t chunks = chunk_count(owned);
+  for (std::size_t chunk = 0, first = 0; first < owned; ++chunk, first += kChunk) {
+    const std::size_t m = std::min(kChunk, owned - first);
+    for (std::size_t j = 0; j < m; ++j) {
+      fx[first + j] = self_x[first + j];
+      fy[first + j] = self_y[first + j];
+    }
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
-      sx += push_x[entry[k * owned + i]];
-      sy += push_y[entry[k * owned + i]];
+      const std::int32_t offset = run[k * chunks + chunk];
+      if (offset == kGatheredRun)
+        add_pushes(m, Gathered{entry + k * owned + first}, push_x, push_y, fx + first, fy + first);
+      else
+        add_pushes(m, Offset{static_cast<std::int64_t>(first) + offset}, push_x, push_y, fx + first, fy + first);
     }
-    fx[i] = sx;
-    fy[i] = sy;
   }
 }
 
@@ -250,11 +320,11 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
   const std::size_t nl = local_, owned = static_cast<std::size_t>(domain_.owned);
   auto run = [&]<int S, bool Damped>() {
     const int died = vertex_pass<S, Damped>(nl, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(), neighbour_.data(),
-                                            image_x_.data(), image_y_.data(), live_.data(), present_.data(), c,
-                                            self_x_.data(), self_y_.data(), push_x_.data(), push_y_.data(),
-                                            work_.data());
-    gather<S>(owned, gather_entry_.data(), self_x_.data(), self_y_.data(), push_x_.data(), push_y_.data(), fx.data(),
-              fy.data());
+                                            neighbour_run_.data(), image_x_.data(), image_y_.data(), live_.data(),
+                                            present_.data(), c, self_x_.data(), self_y_.data(), push_x_.data(),
+                                            push_y_.data(), work_.data());
+    gather<S>(owned, gather_entry_.data(), gather_run_.data(), self_x_.data(), self_y_.data(), push_x_.data(),
+              push_y_.data(), fx.data(), fy.data());
     return died;
   };
   int died = 0;
@@ -349,7 +419,7 @@ void BondKernel::set_accumulators(double dissipation_sum, double removed) {
 
 std::size_t BondKernel::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-  return bytes(neighbour_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
+  return bytes(neighbour_) + bytes(neighbour_run_) + bytes(gather_run_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
          bytes(self_x_) + bytes(self_y_) + bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + bytes(broken_) + bytes(bond_counted_) +
          bytes(last_breaks_);
 }

@@ -77,6 +77,7 @@ private:
   // Slot k of local atom v at [k * local_ + v]. A padding slot (degree below slots_, or a ghost's
   // bond beyond the halo) points at v's own image one box length away along x and is dead.
   std::vector<std::int32_t> neighbour_;
+  std::vector<std::int32_t> neighbour_run_;     // per slot and chunk of atoms: constant offset or none
   std::vector<std::int8_t> image_x_, image_y_;  // periodic images to add to x[neighbour] - x[v]
   std::vector<std::uint8_t> live_;              // 1 while the slot's bond is intact
   std::vector<std::int32_t> slot_bond_;         // local bond index, -1 for padding (breaks, energy)
@@ -85,6 +86,7 @@ private:
   std::vector<double> self_x_, self_y_;         // force on v of its bonds and of its angles
   std::vector<double> push_x_, push_y_;         // force of v's angles on its slot-k neighbour; a zero at the end
   std::vector<std::int32_t> gather_entry_;      // owned atom i, slot k: its entry in push_ at [k * owned + i]
+  std::vector<std::int32_t> gather_run_;        // per slot and chunk of owned atoms: constant offset or none
   std::vector<double> work_;                    // per local atom: dashpot power summed over calls (owned count)
   // per local bond
   std::vector<std::uint8_t> broken_;            // persistent flag, kept in step with live_
