@@ -13,8 +13,10 @@
 namespace crnfrac {
 namespace {
 
+// Levels of 136 atoms: long enough that the kernel finds chunks of constant neighbour offset
+// (contiguous loads), whose boundaries differ with the rank count.
 Network strained_strip() {
-  Network net = testing::honeycomb(16, 24, false);
+  Network net = testing::honeycomb(16, 136, false);
   apply_affine_strain(net, 0.22 * 46.0);
   testing::jiggle(net, 0.02, 21);
   return net;
