@@ -13,7 +13,7 @@ constexpr std::size_t pair_index(std::size_t k, std::size_t l, std::size_t slots
   return k * slots - k * (k + 1) / 2 + (l - k - 1);
 }
 
-// The hot loops run over chunks of kChunk atoms: their per-chunk buffers (28 KB for 3 slots) stay
+// The hot loops run over chunks of kChunk atoms: their per-chunk buffers (22 KB for 3 slots) stay
 // in the L1 cache. Shorter chunks find more constant-offset runs but cost more in loop overhead
 // (measured: 64 and 32 were slower on the 44k honeycomb, 16 half as fast).
 constexpr std::size_t kChunk = 128;
@@ -200,7 +200,8 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
 // Returns the slots that died here.
 //
 // The atoms go in chunks that fit the L1 cache: one loop per slot evaluates the bonds of the
-// whole chunk, then one loop per slot pair its angles, reading the bonds back from the chunk.
+// whole chunk, then one loop per slot pair its angles, reading the bonds back from the chunk
+// and adding the pushes in place.
 // One loop over everything would hold too many values per atom for the vector registers (GCC
 // spilled most of them); short loops keep each in registers. Every atom's sums still run over
 // its slots and then its slot pairs in order, so the result is that of the one-loop form.
@@ -214,7 +215,7 @@ int vertex_pass(std::size_t nl, const double* __restrict x, const double* __rest
                 double* __restrict work) {
   struct alignas(64) Chunk {
     double ux[S][kChunk], uy[S][kChunk], iu[S][kChunk], lu[S][kChunk], wx[S][kChunk], wy[S][kChunk];
-    double px[S][kChunk], py[S][kChunk], sx[kChunk], sy[kChunk], power[kChunk];
+    double sx[kChunk], sy[kChunk], power[kChunk];
   } ch;
   const std::size_t chunks = chunk_count(nl);
   std::int64_t died = 0;
@@ -230,7 +231,7 @@ int vertex_pass(std::size_t nl, const double* __restrict x, const double* __rest
                                   ch.iu[k], ch.lu[k], ch.wx[k], ch.wy[k], ch.sx, ch.sy, ch.power);
       };
       died += offset == kGatheredRun ? bonds(Gathered{nbr + e0}) : bonds(Offset{static_cast<std::int64_t>(first) + offset});
-      for (std::size_t j = 0; j < m; ++j) ch.px[k][j] = ch.py[k][j] = 0.0;
+      for (std::size_t j = 0; j < m; ++j) push_x[e0 + j] = push_y[e0 + j] = 0.0;
     }
     for (std::size_t j = 0; j < m; ++j) ch.power[j] *= 0.5;
     int p = 0;
@@ -239,6 +240,10 @@ int vertex_pass(std::size_t nl, const double* __restrict x, const double* __rest
 #pragma GCC unroll 4
       for (int l = k + 1; l < S; ++l, ++p) {
         const std::uint8_t* pair_present = present + p * nl + first;
+        double* pkx = push_x + k * nl + first;
+        double* pky = push_y + k * nl + first;
+        double* plx = push_x + l * nl + first;
+        double* ply = push_y + l * nl + first;
         for (std::size_t j = 0; j < m; ++j) {
           // 1/|u| and 1/|w| come from the bonds: no divide or sqrt here
           const double uxk = ch.ux[k][j], uyk = ch.uy[k][j], uxl = ch.ux[l][j], uyl = ch.uy[l][j];
@@ -257,10 +262,10 @@ int vertex_pass(std::size_t nl, const double* __restrict x, const double* __rest
           }
           const double coef = alive != 0.0 ? -c.k_t * strain : 0.0;
           const double f1x = coef * g1x, f1y = coef * g1y, f2x = coef * g2x, f2y = coef * g2y;
-          ch.px[k][j] += f1x;
-          ch.py[k][j] += f1y;
-          ch.px[l][j] += f2x;
-          ch.py[l][j] += f2y;
+          pkx[j] += f1x;
+          pky[j] += f1y;
+          plx[j] += f2x;
+          ply[j] += f2y;
           ch.sx[j] -= f1x + f2x;
           ch.sy[j] -= f1y + f2y;
         }
@@ -270,12 +275,6 @@ int vertex_pass(std::size_t nl, const double* __restrict x, const double* __rest
       self_y[first + j] = ch.sy[j];
       work[first + j] += ch.power[j];
     }
-#pragma GCC unroll 4
-    for (int k = 0; k < S; ++k)
-      for (std::size_t j = 0; j < m; ++j) {
-        push_x[k * nl + first + j] = ch.px[k][j];
-        push_y[k * nl + first + j] = ch.py[k][j];
-      }
   }
   return static_cast<int>(died);
 }
