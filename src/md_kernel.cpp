@@ -15,7 +15,7 @@ constexpr std::size_t pair_index(std::size_t k, std::size_t l, std::size_t slots
 
 // The hot loops run over chunks of kChunk atoms: their per-chunk buffers (22 KB for 3 slots) stay
 // in the L1 cache. Shorter chunks find more constant-offset runs but cost more in loop overhead
-// (measured: 64 and 32 were slower on the 44k honeycomb, 16 half as fast).
+// (measured on the 44k honeycomb: 64 and 32 a little slower, 16 half as fast).
 constexpr std::size_t kChunk = 128;
 constexpr std::size_t chunk_count(std::size_t n) { return (n + kChunk - 1) / kChunk; }
 constexpr std::int32_t kGatheredRun = INT32_MIN;

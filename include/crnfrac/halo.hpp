@@ -1,7 +1,7 @@
 #pragma once
 // What one rank holds of the network (its strip's atoms plus ghost atoms two bonds deep, and
-// every bond and angle that acts on an owned atom) and the non-blocking halo exchange that keeps
-// the ghosts' positions and velocities bitwise equal to their owners' copies.
+// every bond that acts on an owned atom, alone or in an angle) and the non-blocking halo
+// exchange that keeps the ghosts' positions and velocities bitwise equal to their owners' copies.
 #include <mpi.h>
 
 #include <cstdint>
