@@ -296,6 +296,16 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   rep.length_rate = std::move(rate.rate);
   rep.length_rate_mean = rate.mean;
   rep.length_rate_rms = rate.rms;
+  // The main-crack tip on the same grid and with the same smoothing: the oscillation of v to set
+  // beside that of dL/dt (physics.md section 4: dL/dt oscillates with branching, v much less).
+  std::vector<double> tip_on_grid(rep.time.size(), rep.x_seed_tip);
+  std::size_t reached = 0;
+  double x_now = rep.x_seed_tip;
+  for (std::size_t k = 0; k < rep.time.size(); ++k) {
+    while (reached < rep.tip.size() && rep.tip[reached].t <= rep.time[k]) x_now = rep.tip[reached++].x;
+    tip_on_grid[k] = x_now;
+  }
+  rep.tip_rate_rms = smoothed_rate(rep.time, tip_on_grid, tau, rep.window_t0, rep.window_t1).rms;
 
   // Main path from the seed tip to the tip; the rest of the broken bonds form the branches.
   std::vector<std::uint8_t> broken(m, 0), on_path(m, 0);

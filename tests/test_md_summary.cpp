@@ -61,6 +61,9 @@ TEST(MdSummary, RunningHoneycombCrackIsStraightAtZigzagSurfaceRate) {
   EXPECT_NEAR(c.length_rate_mean / c.v, 1.25 / std::sqrt(3.0), 0.1 * 1.25 / std::sqrt(3.0));
   EXPECT_EQ(c.broken_off_midline, 0);
   EXPECT_TRUE(c.branches.empty());
+  // A straight crack advances one bond per sqrt(3) a: the smoothed tip velocity only ripples.
+  EXPECT_GT(c.tip_rate_rms, 0.0);
+  EXPECT_LT(c.tip_rate_rms, 0.15 * c.v);
   // The layer: R sampled every 200 steps from t = 0, the seed already cuts it, R never decreases,
   // and for a straight crack the conductance crack length advances with the tip.
   ASSERT_EQ(r.resistance.size(), static_cast<std::size_t>(std::floor(r.t_end / (200 * 0.02) + 1e-9)) + 1);

@@ -52,6 +52,7 @@ struct CrackReport {
   double dt_grid = 0, smoothing_time = 0;  // dL/dt: linear regression of L over a moving window of smoothing_time
   std::vector<double> time, length, length_rate;
   double length_rate_mean = 0, length_rate_rms = 0;  // over the steady window
+  double tip_rate_rms = 0;  // RMS deviation of the main tip's velocity, smoothed as dL/dt, over the steady window
   int broken_total = 0, broken_off_midline = 0, main_path_bonds = 0;
   std::vector<Branch> branches;  // off the main path, longest first
   CrackOutcome outcome = CrackOutcome::arrested;

@@ -100,6 +100,7 @@ void add_summary(CLI::App& app) {
                   {"dLdt_mean", r.length_rate_mean},
                   {"dLdt_over_cR", number_or_null(r.length_rate_mean / c_R)},
                   {"dLdt_rms_over_cR", number_or_null(r.length_rate_rms / c_R)},
+                  {"v_rms_over_cR", number_or_null(r.tip_rate_rms / c_R)},
                   {"dLdt_over_v", number_or_null(dLdt_v)},
                   {"smoothing_time", r.smoothing_time},
                   {"broken_bonds", r.broken_total},
@@ -125,8 +126,10 @@ void add_summary(CLI::App& app) {
           r.window_points);
     say("  uniformly strained strip (strain_yy {}): c_R_strained = {}, v/c_R_strained = {}\n", shown(param("strain_yy")),
         shown(c_R_strained), shown(v_cR_strained));
-    say("  dL/dt / c_R: mean {}, RMS {} (moving regression over {:.4g}); (dL/dt)/v = {} (straight zigzag: 0.722)\n",
-        shown(r.length_rate_mean / c_R), shown(r.length_rate_rms / c_R), r.smoothing_time, moving ? shown(dLdt_v) : std::string("n/a (arrested)"));
+    say("  dL/dt / c_R: mean {}, RMS {} (moving regression over {:.4g}); (dL/dt)/v = {} (straight zigzag: 0.722); "
+        "tip velocity RMS / c_R {} (same smoothing)\n",
+        shown(r.length_rate_mean / c_R), shown(r.length_rate_rms / c_R), r.smoothing_time,
+        moving ? shown(dLdt_v) : std::string("n/a (arrested)"), shown(r.tip_rate_rms / c_R));
     say("  broken bonds {} (main path {}, off the midline {} = {:.3g}); branches {}, longest {:.4g}, macro-branch to the end: {}\n",
         r.broken_total, r.main_path_bonds, r.broken_off_midline, off_fraction, r.branches.size(), longest,
         macro ? "yes" : "no");
