@@ -65,7 +65,10 @@ Dynamics::Dynamics(const Network& net, const std::vector<Angle>& angles, const S
   for (std::size_t b = 0; b < bond_mid_x_.size(); ++b) {
     const Bond& bond = net.bonds[domain_.global_bond[b]];
     const Vec2 d = net.box.minimum_image(net.position[bond[1]] - net.position[bond[0]]);
-    bond_mid_x_[b] = params.tip_origin + wrap(net.position[bond[0]].x + 0.5 * d.x - params.tip_origin, box_x_);
+    const double mid = net.position[bond[0]].x + 0.5 * d.x;
+    // Free ends: no wrap, or a seed bond whose relaxed free-end atom sits just left of x = 0
+    // would read as a tip at the right end and stop the run at t = 0.
+    bond_mid_x_[b] = net.box.periodic[0] ? params.tip_origin + wrap(mid - params.tip_origin, box_x_) : mid;
   }
   std::array<double*, 4> fields{state_.x.data(), state_.y.data(), state_.vx.data(), state_.vy.data()};
   halo_.exchange(fields);  // ghosts of frozen atoms get their zeroed velocities

@@ -89,6 +89,20 @@ TEST(ParallelEngine, StripsAreBalancedOrderedAndTwoNeighboured) {
   }
 }
 
+TEST(ParallelEngine, FreeEndAtomLeftOfZeroDoesNotPutTheTipAtTheRightEnd) {
+  // A relaxed seeded strip with free ends can have its left-end atoms at x slightly below 0 (the
+  // crack flanks bulge out); the tip is the seed's, not a wrapped image near L_x.
+  Network net = open_ends(testing::honeycomb(16, 24, false));
+  const auto seed = seed_crack(net, 30.0);
+  for (Vec2& p : net.position)
+    if (p.x < 4.0) p.x -= 4.0;  // the first two atom columns, so a seed bond's midpoint is below 0
+  const auto partition = partition_strips(net, mpi_size(), MPI_COMM_WORLD);
+  Dynamics dyn(net, derive_angles(net), partition, DynamicsParams{}, grip_mask(net), {}, seed, MPI_COMM_WORLD);
+  const double tip = dyn.observe().tip_x;
+  EXPECT_GT(tip, 20.0);
+  EXPECT_LT(tip, 30.0);
+}
+
 TEST(ParallelEngine, TooManyRanksForTheStripsIsAnInputErrorEverywhere) {
   // With 3 ranks every strip neighbours both others, so thin strips only fail from 4 on.
   if (mpi_size() < 4) GTEST_SKIP() << "needs 4 or more ranks";
