@@ -256,7 +256,11 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
     throw InputError(fmt::format("crack measurement: the sample is too short: the steady window would start at x = {:.4g} "
                                  "(seed tip {:.4g} + transient {:.4g}) but the end zone starts at x = {:.4g}",
                                  window_from, rep.x_seed_tip, transient, window_to));
-  const bool reached_end = tip_x >= window_to;
+  // The run stops when any broken bond reaches the end zone (the engine's tip is the furthest
+  // broken bond): a crack whose damage ahead of the main tip got there has run through.
+  double damage_x = tip_x;
+  for (std::int32_t b : events) damage_x = std::max(damage_x, graph.midpoint(b).x);
+  const bool reached_end = damage_x >= window_to;
   const double still = t_end - rep.t_last_advance;
   const bool arrested = !reached_end && (still > opt.arrest_fraction * t_end || (opt.arrest_time > 0 && still >= opt.arrest_time));
 
@@ -266,13 +270,14 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
     if (p.x >= window_from && p.x <= window_to) ts.push_back(p.t), xs.push_back(p.x);
   if (arrested) {
     rep.window_t0 = 0, rep.window_t1 = rep.t_last_advance, rep.window_x0 = rep.x_seed_tip, rep.window_x1 = tip_x;
+  } else if (!reached_end) {
+    throw InputError(fmt::format("crack measurement: the crack was still advancing (tip x = {:.4g} at t = {:.4g}) when the "
+                                 "run ended at t = {:.4g}, short of the end zone x = {:.4g}: run more steps", tip_x,
+                                 rep.t_last_advance, t_end, window_to));
   } else if (ts.size() < 5) {
-    throw InputError(reached_end
-        ? fmt::format("crack measurement: the steady window (tip between x = {:.4g} and {:.4g}) holds {} tip points, fewer "
-                      "than 5: the sample is too short for a transient of {:.4g}", window_from, window_to, ts.size(), transient)
-        : fmt::format("crack measurement: the crack was still advancing (tip x = {:.4g} at t = {:.4g}) when the run ended "
-                      "at t = {:.4g}, short of the end zone x = {:.4g}: run more steps", tip_x, rep.t_last_advance, t_end,
-                      window_to));
+    throw InputError(fmt::format("crack measurement: the steady window (tip between x = {:.4g} and {:.4g}) holds {} tip "
+                                 "points, fewer than 5: the sample is too short for a transient of {:.4g}", window_from,
+                                 window_to, ts.size(), transient));
   } else {
     const LineFit fit = fit_line(ts, xs);
     rep.v = fit.slope, rep.v_err = fit.slope_err;

@@ -100,6 +100,22 @@ TEST(Crack, StoppedCrackIsArrestedAndARunningOneCutShortIsAnError) {
   EXPECT_LE(r.t_last_advance, 30.0);
   // The same history in a run that ended at t = 32: the tip was still moving, no verdict.
   EXPECT_THROW(measure_crack(c.net, c.when, c.seed, 32.0, {}), InputError);
+  // Still moving when the run ended well into the steady window: no verdict either (not an
+  // "arrested" crack with a fitted v).
+  StraightCrack running(60.0, 1.0);
+  for (std::size_t b = 0; b < running.net.bond_count(); ++b)
+    if (running.when[b] > 300.0) running.when[b] = kIntact;
+  EXPECT_THROW(measure_crack(running.net, running.when, running.seed, 301.0, {}), InputError);
+  // ... unless damage ahead of the main tip reached the end zone (the run's stop rule): a bond
+  // far ahead, not connected to the crack, breaks just before the end. The crack ran through.
+  std::size_t ahead = 0;
+  for (std::size_t b = 0; b < running.net.bond_count(); ++b)
+    if (running.midpoint(b).x > running.midpoint(ahead).x && std::abs(running.midpoint(b).y - running.y_mid) > 10.0) ahead = b;
+  running.when[ahead] = 300.5;
+  const CrackReport through = measure_crack(running.net, running.when, running.seed, 301.0, {});
+  EXPECT_EQ(through.outcome, CrackOutcome::through);
+  EXPECT_NEAR(through.v, 1.0, 0.05);
+  EXPECT_LT(through.tip_x_final, 370.0);
   std::vector<std::uint8_t> no_seed(c.net.bond_count(), 0);
   EXPECT_THROW(measure_crack(c.net, c.when, no_seed, 400.0, {}), InputError);
 }

@@ -61,7 +61,8 @@ struct CrackReport {
 // `break_time` has one entry per bond: the time it broke, kIntact if it never did; `seed` flags
 // the bonds cut to seed the crack (their break time is ignored); t_end is when the run ended.
 // Outcome: `branched` if a branch off the main path reaches the end zone (the last end_margin of
-// the sample), else `through` if the main tip does, else `arrested`. A crack is arrested (v = 0,
+// the sample), else `through` if the main tip does (or any broken bond ahead of it: the run's stop
+// rule), else `arrested`. A crack is arrested (v = 0,
 // the dL/dt statistics over [0, t_last_advance]) if its tip stays short of the end zone and has
 // not advanced in the last arrest_fraction * t_end of the run. Throws InputError if there is no
 // seed, if the steady window is empty (the sample is shorter than the transient plus the end

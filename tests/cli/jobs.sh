@@ -16,7 +16,7 @@ last=$(DRY_RUN=1 SLURM_ARRAY_TASK_ID=30 RATIOS="1.5 2 3" REPEATS=10 bash "$job")
 grep -q "nothing to do" <<< "$last" || fail "task 30 of 3 x 10 should do nothing: $last"
 
 "$CRNFRAC" lattice --width 22 --length 48 -o strip.h5 >/dev/null
-printf 'sample = "strip.h5"\neta = 1.5\nsteps = 4000\narrest_time = 40\nsnapshot_every = 0\ncheckpoint_every = 0\n' > deck.toml
+printf 'sample = "strip.h5"\neta = 1.5\nsteps = 20000\narrest_time = 40\ndrive_speed = 1.0\ndrive_length = 40.0\nsnapshot_every = 0\ncheckpoint_every = 0\n' > deck.toml
 SLURM_ARRAY_TASK_ID=1 DECK=deck.toml RATIOS="3" REPEATS=2 OUT=ens CRNFRAC="$CRNFRAC" MPIRUN="mpirun -n 2 --oversubscribe" \
   bash "$job" >/dev/null 2>&1 || fail "array task 1 did not run"
 /usr/bin/python3 - ens/ratio3_rep01.json <<'PY' || fail "summary of the array task"
@@ -39,6 +39,7 @@ runs = [json.load(open(f"{d}/ratio3_rep0{k}.json")) for k in (0, 1)]
 row, = json.load(open(f"{d}/ensemble.json"))["rows"]
 assert row["runs"] == 2 and row["delta_ratio"] == 3.0, row
 assert row["dt"] == sorted(r["dt"] for r in runs) and abs(row["dt"][0] - 0.0197) < 1e-12, row["dt"]
+assert all(r["outcome"] == "through" for r in runs), [r["outcome"] for r in runs]
 rms = [r["dLdt_rms_over_cR"] for r in runs]
 assert math.isclose(row["dLdt_rms_over_cR"], sum(rms) / 2, rel_tol=1e-12), (row, rms)
 assert math.isclose(row["dLdt_rms_over_cR_sem"], abs(rms[0] - rms[1]) / 2, rel_tol=1e-9, abs_tol=1e-15), row
