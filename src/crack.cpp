@@ -238,8 +238,11 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   rep.x_seed_tip = graph.midpoint(graph.front(seeds.front())).x;
   for (std::int32_t b : seeds) rep.x_seed_tip = std::max(rep.x_seed_tip, graph.midpoint(b).x);
 
-  double tip_x = rep.x_seed_tip;
+  // The run stops when any broken bond reaches the end zone (the engine's tip is the furthest
+  // broken bond): a crack whose damage ahead of the main tip got there has run through.
+  double tip_x = rep.x_seed_tip, damage_x = rep.x_seed_tip;
   for (std::int32_t b : events) {
+    damage_x = std::max(damage_x, graph.midpoint(b).x);
     graph.add(b, false);
     if (!graph.seeded(b)) continue;
     const std::int32_t f = graph.front(b);
@@ -256,10 +259,6 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
     throw InputError(fmt::format("crack measurement: the sample is too short: the steady window would start at x = {:.4g} "
                                  "(seed tip {:.4g} + transient {:.4g}) but the end zone starts at x = {:.4g}",
                                  window_from, rep.x_seed_tip, transient, window_to));
-  // The run stops when any broken bond reaches the end zone (the engine's tip is the furthest
-  // broken bond): a crack whose damage ahead of the main tip got there has run through.
-  double damage_x = tip_x;
-  for (std::int32_t b : events) damage_x = std::max(damage_x, graph.midpoint(b).x);
   const bool reached_end = damage_x >= window_to;
   const double still = t_end - rep.t_last_advance;
   const bool arrested = !reached_end && (still > opt.arrest_fraction * t_end || (opt.arrest_time > 0 && still >= opt.arrest_time));

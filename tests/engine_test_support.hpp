@@ -3,6 +3,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "crnfrac/fracture.hpp"
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/lattice.hpp"
 
@@ -23,6 +24,24 @@ inline Network honeycomb(int width, int length, bool torus) {
   spec.length = length;
   spec.periodic_y = torus;
   return make_honeycomb(spec);
+}
+
+// An in-memory gripped honeycomb strip, as run_fracture takes its sample.
+inline Sample honeycomb_strip(int width, int length) {
+  Sample sample;
+  sample.network = honeycomb(width, length, false);
+  return sample;
+}
+
+// A quiet fracture deck for such a strip (no progress lines); callers set output intervals.
+inline FractureConfig honeycomb_run_config(double delta_ratio, std::int64_t steps, double dt) {
+  FractureConfig c;
+  c.sample = "in-memory honeycomb";
+  c.delta_ratio = delta_ratio;
+  c.steps = steps;
+  c.dt = dt;
+  c.progress_every = 0;
+  return c;
 }
 
 inline void jiggle(Network& net, double amplitude, std::uint64_t seed) {

@@ -16,21 +16,15 @@ namespace crnfrac {
 namespace {
 
 FractureConfig config(std::int64_t steps) {
-  FractureConfig c;
-  c.sample = "in-memory honeycomb";
-  c.delta_ratio = 3.0;
-  c.steps = steps;
-  c.dt = 0.03;
+  FractureConfig c = testing::honeycomb_run_config(3.0, steps, 0.03);
   c.observe_every = 50;
   c.snapshot_every = 100;
   c.checkpoint_every = 200;
-  c.progress_every = 0;
   return c;
 }
 
 TEST(MdRestart, ContinuedRunIsBitwiseTheUninterruptedOne) {
-  Sample sample;
-  sample.network = testing::honeycomb(22, 24, false);
+  const Sample sample = testing::honeycomb_strip(22, 24);
   const auto moduli = honeycomb_elastic(Model{});
   const FractureResult whole = run_fracture(config(700), sample, moduli, "whole.h5", false, MPI_COMM_WORLD);
   // "Killed" after step 500: the last checkpoint is at step 400.

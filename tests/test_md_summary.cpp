@@ -16,21 +16,15 @@ namespace crnfrac {
 namespace {
 
 FractureConfig strip_config(double delta_ratio, std::int64_t steps) {
-  FractureConfig c;
-  c.sample = "in-memory honeycomb 42 x 64";
-  c.delta_ratio = delta_ratio;
+  FractureConfig c = testing::honeycomb_run_config(delta_ratio, steps, 0.02);
   c.eta = 1.5;
-  c.dt = 0.02;
-  c.steps = steps;
   c.snapshot_every = 0;
   c.checkpoint_every = 0;
-  c.progress_every = 0;
   return c;
 }
 
 TEST(MdSummary, RunningHoneycombCrackIsStraightAtZigzagSurfaceRate) {
-  Sample sample;
-  sample.network = testing::honeycomb(42, 64, false);
+  const Sample sample = testing::honeycomb_strip(42, 64);
   const auto moduli = honeycomb_elastic(Model{});
   FractureConfig config = strip_config(3.0, 20000);
   config.resistance_every = 200;
@@ -77,8 +71,7 @@ TEST(MdSummary, RunningHoneycombCrackIsStraightAtZigzagSurfaceRate) {
 }
 
 TEST(MdSummary, DrivenStartCutsTheMidlineOnScheduleThenTheCrackArrestsAtDeltaG) {
-  Sample sample;
-  sample.network = testing::honeycomb(42, 64, false);
+  const Sample sample = testing::honeycomb_strip(42, 64);
   const auto moduli = honeycomb_elastic(Model{});
   FractureConfig config = strip_config(1.0, 5000);
   config.drive_speed = 1.0;
