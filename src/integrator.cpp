@@ -16,6 +16,19 @@ namespace {
 
 double wrap(double x, double length) { return x - length * std::floor(x / length); }
 
+// Semi-implicit Euler on n atoms. A function of its own, so that the restrict-qualified
+// parameters let GCC vectorise it (local restrict pointers did not).
+void symplectic_euler(std::size_t n, double dt, const double* __restrict dt_over_m, const double* __restrict fx,
+                      const double* __restrict fy, double* __restrict x, double* __restrict y, double* __restrict vx,
+                      double* __restrict vy) {
+  for (std::size_t i = 0; i < n; ++i) {
+    vx[i] += dt_over_m[i] * fx[i];
+    vy[i] += dt_over_m[i] * fy[i];
+    x[i] += dt * vx[i];
+    y[i] += dt * vy[i];
+  }
+}
+
 // Allgatherv of per-rank arrays of `count_per_item` values each.
 template <typename T>
 std::vector<T> all_gather(const std::vector<T>& mine, MPI_Datatype type, MPI_Comm comm) {
@@ -85,24 +98,11 @@ void Dynamics::refresh_forces() {
 void Dynamics::step() {
   if (!forces_fresh_) refresh_forces();
   const double t0 = MPI_Wtime();
-  const double dt = params_.dt;
-  const std::size_t owned = static_cast<std::size_t>(domain_.owned);
-  double* __restrict x = state_.x.data();
-  double* __restrict y = state_.y.data();
-  double* __restrict vx = state_.vx.data();
-  double* __restrict vy = state_.vy.data();
-  const double* __restrict fx = fx_.data();
-  const double* __restrict fy = fy_.data();
-  const double* __restrict dtm = dt_over_m_.data();
-  for (std::size_t i = 0; i < owned; ++i) {
-    vx[i] += dtm[i] * fx[i];
-    vy[i] += dtm[i] * fy[i];
-    x[i] += dt * vx[i];
-    y[i] += dt * vy[i];
-  }
+  symplectic_euler(static_cast<std::size_t>(domain_.owned), params_.dt, dt_over_m_.data(), fx_.data(), fy_.data(),
+                   state_.x.data(), state_.y.data(), state_.vx.data(), state_.vy.data());
   force_seconds_ += MPI_Wtime() - t0;  // the update is part of the compute phase
   const double t1 = MPI_Wtime();
-  std::array<double*, 4> fields{x, y, vx, vy};
+  std::array<double*, 4> fields{state_.x.data(), state_.y.data(), state_.vx.data(), state_.vy.data()};
   halo_.exchange(fields);
   halo_seconds_ += MPI_Wtime() - t1;
   forces_fresh_ = false;

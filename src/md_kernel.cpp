@@ -20,6 +20,17 @@ constexpr std::size_t kChunk = 128;
 constexpr std::size_t chunk_count(std::size_t n) { return (n + kChunk - 1) / kChunk; }
 constexpr std::int32_t kGatheredRun = INT32_MIN;
 
+// 1/sqrt(r2) to a few ulp without a double square root and divide, which bound the bond loop's
+// throughput: the single-precision ones (cheap, and twice as wide) seed two Newton steps in
+// double (relative error 1e-7 -> 1e-14 -> rounding). For r2 beyond the float range the seed is 0
+// and stays 0: such a bond is broken and its force multiplied by zero.
+inline double inverse_sqrt(double r2) {
+  double y = static_cast<double>(1.0f / std::sqrt(static_cast<float>(r2)));
+  y *= 1.5 - 0.5 * r2 * y * y;
+  y *= 1.5 - 0.5 * r2 * y * y;
+  return y;
+}
+
 // Per chunk of every row of `index` (rows of `length` entries): the offset d if the chunk's
 // entries are i + d for its atoms i (a run of constant offset: contiguous loads), else kGatheredRun.
 // Lattice-ordered atoms have long such runs; disordered ones fall back to gathers.
@@ -90,8 +101,8 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
       const int sign = i == g ? 1 : -1;
       const std::size_t e = static_cast<std::size_t>(k) * nl + v;
       neighbour_[e] = local_atom[i == g ? j : i];
-      image_x_[e] = static_cast<std::int8_t>(sign * nx);
-      image_y_[e] = static_cast<std::int8_t>(sign * ny);
+      image_x_[e] = sign * static_cast<SlotFlag>(nx);
+      image_y_[e] = sign * static_cast<SlotFlag>(ny);
       slot_bond_[e] = b;
       live_[e] = !broken_[b];
     }
@@ -110,8 +121,6 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
   }
   push_x_.assign(slots * nl + 1, 0.0);
   push_y_.assign(slots * nl + 1, 0.0);
-  self_x_.assign(nl, 0.0);
-  self_y_.assign(nl, 0.0);
   work_.assign(nl, 0.0);
 
   // Owned atom i takes from the neighbour n across its bond slot k the push of n's angles at
@@ -158,8 +167,8 @@ struct Offset {
 template <bool Damped, typename Neighbour>
 std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighbour neighbour,
                         const double* __restrict x, const double* __restrict y, const double* __restrict vx,
-                        const double* __restrict vy, const std::int8_t* __restrict image_x,
-                        const std::int8_t* __restrict image_y, std::uint8_t* __restrict live, const Coefficients& c,
+                        const double* __restrict vy, const std::int32_t* __restrict image_x,
+                        const std::int32_t* __restrict image_y, std::int32_t* __restrict live, const Coefficients& c,
                         double* __restrict ux, double* __restrict uy, double* __restrict iu, double* __restrict lu,
                         double* __restrict wx, double* __restrict wy, double* __restrict sx, double* __restrict sy,
                         double* __restrict power) {
@@ -174,7 +183,7 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
     const double now = r2 > c.eps2 ? 0.0 : was;
     live[e] = now != 0.0;
     died += was != now;
-    const double inv_r = 1.0 / std::sqrt(r2);
+    const double inv_r = inverse_sqrt(r2);
     const double r = r2 * inv_r;
     const double dvx = vx[n] - vx[v], dvy = vy[n] - vy[v];
     const double rdot = (dx * dvx + dy * dvy) * inv_r;
@@ -194,7 +203,7 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
 // Vertex pass over the local atoms. At every atom v: the break check, spring and dashpot of each
 // bond slot; the angle forces k_theta (c - c0 [+ eta dc/dt]) dc/dr on each of its neighbours
 // (push), summed over the slot pairs in order; the force on v itself (bond forces minus its
-// angles' end forces) and the dashpot power (half of each bond's: its other end counts the other
+// angles' end forces; owned v only, straight into the force array) and the dashpot power (half of each bond's: its other end counts the other
 // half). Owned atoms and ghosts run through the same code: a ghost's pushes must be bitwise those
 // its owner computes, and a separately compiled variant may contract multiply-adds differently.
 // Returns the slots that died here.
@@ -206,12 +215,12 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
 // spilled most of them); short loops keep each in registers. Every atom's sums still run over
 // its slots and then its slot pairs in order, so the result is that of the one-loop form.
 template <int S, bool Damped>
-int vertex_pass(std::size_t nl, const double* __restrict x, const double* __restrict y,
+int vertex_pass(std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
                 const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict nbr,
-                const std::int32_t* __restrict run, const std::int8_t* __restrict image_x,
-                const std::int8_t* __restrict image_y, std::uint8_t* __restrict live,
-                const std::uint8_t* __restrict present, const Coefficients c, double* __restrict self_x,
-                double* __restrict self_y, double* __restrict push_x, double* __restrict push_y,
+                const std::int32_t* __restrict run, const std::int32_t* __restrict image_x,
+                const std::int32_t* __restrict image_y, std::int32_t* __restrict live,
+                const std::int32_t* __restrict present, const Coefficients c, double* __restrict fx,
+                double* __restrict fy, double* __restrict push_x, double* __restrict push_y,
                 double* __restrict work) {
   struct alignas(64) Chunk {
     double ux[S][kChunk], uy[S][kChunk], iu[S][kChunk], lu[S][kChunk], wx[S][kChunk], wy[S][kChunk];
@@ -239,7 +248,7 @@ int vertex_pass(std::size_t nl, const double* __restrict x, const double* __rest
     for (int k = 0; k < S; ++k)
 #pragma GCC unroll 4
       for (int l = k + 1; l < S; ++l, ++p) {
-        const std::uint8_t* pair_present = present + p * nl + first;
+        const std::int32_t* pair_present = present + p * nl + first;
         double* pkx = push_x + k * nl + first;
         double* pky = push_y + k * nl + first;
         double* plx = push_x + l * nl + first;
@@ -270,11 +279,12 @@ int vertex_pass(std::size_t nl, const double* __restrict x, const double* __rest
           ch.sy[j] -= f1y + f2y;
         }
       }
-    for (std::size_t j = 0; j < m; ++j) {
-      self_x[first + j] = ch.sx[j];
-      self_y[first + j] = ch.sy[j];
-      work[first + j] += ch.power[j];
+    const std::size_t owned_here = first < owned ? std::min(m, owned - first) : 0;
+    for (std::size_t j = 0; j < owned_here; ++j) {
+      fx[first + j] = ch.sx[j];
+      fy[first + j] = ch.sy[j];
     }
+    for (std::size_t j = 0; j < m; ++j) work[first + j] += ch.power[j];
   }
   return static_cast<int>(died);
 }
@@ -289,18 +299,15 @@ void add_pushes(std::size_t m, Entry entry, const double* __restrict push_x, con
   }
 }
 
-// Every owned atom: its self force, then the pushes of its neighbours in its bond-slot order.
+// Adds to every owned atom's self force (written by the vertex pass) the pushes of its neighbours
+// in its bond-slot order.
 template <int S>
 void gather(std::size_t owned, const std::int32_t* __restrict entry, const std::int32_t* __restrict run,
-            const double* __restrict self_x, const double* __restrict self_y, const double* __restrict push_x,
-            const double* __restrict push_y, double* __restrict fx, double* __restrict fy) {
+            const double* __restrict push_x, const double* __restrict push_y, double* __restrict fx,
+            double* __restrict fy) {
   const std::size_t chunks = chunk_count(owned);
   for (std::size_t chunk = 0, first = 0; first < owned; ++chunk, first += kChunk) {
     const std::size_t m = std::min(kChunk, owned - first);
-    for (std::size_t j = 0; j < m; ++j) {
-      fx[first + j] = self_x[first + j];
-      fy[first + j] = self_y[first + j];
-    }
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
       const std::int32_t offset = run[k * chunks + chunk];
@@ -320,11 +327,11 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
                        p_.breaking ? m.eps() * m.eps() : INFINITY, m.k_theta, m.cos_theta0, p_.eta};
   const std::size_t nl = local_, owned = static_cast<std::size_t>(domain_.owned);
   auto run = [&]<int S, bool Damped>() {
-    const int died = vertex_pass<S, Damped>(nl, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(), neighbour_.data(),
+    const int died = vertex_pass<S, Damped>(nl, owned, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(), neighbour_.data(),
                                             neighbour_run_.data(), image_x_.data(), image_y_.data(), live_.data(),
-                                            present_.data(), c, self_x_.data(), self_y_.data(), push_x_.data(),
+                                            present_.data(), c, fx.data(), fy.data(), push_x_.data(),
                                             push_y_.data(), work_.data());
-    gather<S>(owned, gather_entry_.data(), gather_run_.data(), self_x_.data(), self_y_.data(), push_x_.data(),
+    gather<S>(owned, gather_entry_.data(), gather_run_.data(), push_x_.data(),
               push_y_.data(), fx.data(), fy.data());
     return died;
   };
@@ -421,7 +428,7 @@ void BondKernel::set_accumulators(double dissipation_sum, double removed) {
 std::size_t BondKernel::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   return bytes(neighbour_) + bytes(neighbour_run_) + bytes(gather_run_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
-         bytes(self_x_) + bytes(self_y_) + bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + bytes(broken_) + bytes(bond_counted_) +
+         bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + bytes(broken_) + bytes(bond_counted_) +
          bytes(last_breaks_);
 }
 

@@ -78,12 +78,14 @@ private:
   // bond beyond the halo) points at v's own image one box length away along x and is dead.
   std::vector<std::int32_t> neighbour_;
   std::vector<std::int32_t> neighbour_run_;     // per slot and chunk of atoms: constant offset or none
-  std::vector<std::int8_t> image_x_, image_y_;  // periodic images to add to x[neighbour] - x[v]
-  std::vector<std::uint8_t> live_;              // 1 while the slot's bond is intact
+  // Per-slot flags are 32-bit like the neighbour index: with byte flags the vectoriser unrolls the
+  // hot loops 8-fold (64 bytes per vector) and spills (measured: 1.2x slower).
+  using SlotFlag = std::int32_t;
+  std::vector<SlotFlag> image_x_, image_y_;     // periodic images to add to x[neighbour] - x[v]
+  std::vector<SlotFlag> live_;                  // 1 while the slot's bond is intact
   std::vector<std::int32_t> slot_bond_;         // local bond index, -1 for padding (breaks, energy)
   // Slot pair p = (k, l), k < l, of v at [p * local_ + v]: 1 if the global angle list has that angle.
-  std::vector<std::uint8_t> present_;
-  std::vector<double> self_x_, self_y_;         // force on v of its bonds and of its angles
+  std::vector<SlotFlag> present_;
   std::vector<double> push_x_, push_y_;         // force of v's angles on its slot-k neighbour; a zero at the end
   std::vector<std::int32_t> gather_entry_;      // owned atom i, slot k: its entry in push_ at [k * owned + i]
   std::vector<std::int32_t> gather_run_;        // per slot and chunk of owned atoms: constant offset or none
