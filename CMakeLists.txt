@@ -15,6 +15,13 @@ add_compile_options(-Wall -Wextra -fno-math-errno)
 if(CRNFRAC_NATIVE)
   add_compile_options(-march=native)
 endif()
+# The force kernel gathers neighbour positions. On AMD Zen (this project's development machines)
+# scalar loads beat the vector gather instructions: the CRN kernel runs 1.23x faster without them
+# (docs/fracture.md, Speed). Intel cores gather well: configure with -DCRNFRAC_VECTOR_GATHERS=ON.
+option(CRNFRAC_VECTOR_GATHERS "Let GCC use vector gather instructions" OFF)
+if(NOT CRNFRAC_VECTOR_GATHERS AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  add_compile_options(-mtune-ctrl=^use_gather_2parts,^use_gather_4parts,^use_gather)
+endif()
 
 find_package(MPI REQUIRED COMPONENTS C CXX)
 find_package(PkgConfig REQUIRED)

@@ -3,9 +3,13 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
+#include <map>
+#include <numeric>
 #include <optional>
 #include <set>
 #include <string>
+#include <tuple>
 
 #include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
@@ -41,6 +45,44 @@ NeededTerms needed_terms(const Network& net, const std::vector<Angle>& angles, c
   return out;
 }
 
+// Position of every atom in the memory order of the local atoms (the same on every rank).
+// Lattice-ordered networks (most bonds join atoms at one of a few index differences, as in a
+// honeycomb strip) keep their index order: its constant neighbour offsets load contiguously. In a
+// CRN the bond switches scatter the neighbours in index (the four commonest differences cover a
+// third of the bonds), so the atoms are sorted into bands three bond lengths high, along x in
+// each band, which keeps a chunk's neighbours in the L1 cache (1.17x on the 44k CRN; the
+// honeycomb runs 1.15x slower in bands: docs/fracture.md, Speed).
+std::vector<std::int32_t> memory_rank(const Network& net) {
+  const std::size_t n = net.atom_count();
+  std::vector<std::int32_t> rank(n);
+  std::map<std::int64_t, std::int64_t> difference_count;
+  double length = 0.0;
+  for (std::size_t b = 0; b < net.bond_count(); ++b) {
+    const auto [i, j] = net.bonds[b];
+    ++difference_count[std::abs(static_cast<std::int64_t>(i) - j)];
+    length += norm(net.bond_vector(b));
+  }
+  std::vector<std::int64_t> counts;
+  for (const auto& [d, c] : difference_count) counts.push_back(c);
+  std::sort(counts.rbegin(), counts.rend());
+  const std::int64_t common = std::accumulate(counts.begin(), counts.begin() + std::min<std::size_t>(4, counts.size()),
+                                              std::int64_t{0});
+  std::vector<std::int32_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  if (net.bond_count() > 0 && common < 0.9 * static_cast<double>(net.bond_count())) {
+    const double band = 3.0 * length / static_cast<double>(net.bond_count());
+    double y0 = INFINITY;
+    for (const Vec2& p : net.position) y0 = std::min(y0, p.y);
+    auto key = [&](std::int32_t i) {
+      const Vec2& p = net.position[i];
+      return std::tuple(std::floor((p.y - y0) / band), p.x, p.y, i);
+    };
+    std::sort(order.begin(), order.end(), [&](std::int32_t i, std::int32_t j) { return key(i) < key(j); });
+  }
+  for (std::size_t k = 0; k < n; ++k) rank[order[k]] = static_cast<std::int32_t>(k);
+  return rank;
+}
+
 }  // namespace
 
 LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
@@ -54,6 +96,10 @@ LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& ang
     if (owner[i] == d.rank) d.global_atom.push_back(static_cast<std::int32_t>(i));
   d.owned = static_cast<std::int32_t>(d.global_atom.size());
   d.global_atom.insert(d.global_atom.end(), mine.ghosts.begin(), mine.ghosts.end());
+  const auto rank_of = memory_rank(net);
+  auto in_memory_order = [&](std::int32_t i, std::int32_t j) { return rank_of[i] < rank_of[j]; };
+  std::sort(d.global_atom.begin(), d.global_atom.begin() + d.owned, in_memory_order);
+  std::sort(d.global_atom.begin() + d.owned, d.global_atom.end(), in_memory_order);
   d.global_bond = mine.bonds;
 
   std::set<int> ghost_owners;

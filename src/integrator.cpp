@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <numeric>
 #include <stdexcept>
 
 #include "crnfrac/error.hpp"
@@ -74,6 +75,10 @@ Dynamics::Dynamics(const Network& net, const std::vector<Angle>& angles, const S
   }
   break_step_.resize(domain_.global_bond.size());
   for (std::size_t b = 0; b < break_step_.size(); ++b) break_step_[b] = kernel_.broken(b) ? 0 : -1;
+  owned_by_index_.resize(domain_.owned);
+  std::iota(owned_by_index_.begin(), owned_by_index_.end(), 0);
+  std::sort(owned_by_index_.begin(), owned_by_index_.end(),
+            [&](std::int32_t i, std::int32_t j) { return domain_.global_atom[i] < domain_.global_atom[j]; });
   bond_mid_x_.resize(domain_.global_bond.size());
   for (std::size_t b = 0; b < bond_mid_x_.size(); ++b) {
     const Bond& bond = net.bonds[domain_.global_bond[b]];
@@ -150,11 +155,13 @@ Observables Dynamics::observe() {
 }
 
 void Dynamics::owned_positions(std::vector<std::int32_t>& index, std::vector<double>& xy) const {
-  index.assign(domain_.global_atom.begin(), domain_.global_atom.begin() + domain_.owned);
-  xy.resize(2 * static_cast<std::size_t>(domain_.owned));
-  for (std::int32_t i = 0; i < domain_.owned; ++i) {
-    xy[2 * i] = state_.x[i];
-    xy[2 * i + 1] = state_.y[i];
+  index.resize(owned_by_index_.size());
+  xy.resize(2 * owned_by_index_.size());
+  for (std::size_t k = 0; k < owned_by_index_.size(); ++k) {
+    const std::int32_t i = owned_by_index_[k];
+    index[k] = domain_.global_atom[i];
+    xy[2 * k] = state_.x[i];
+    xy[2 * k + 1] = state_.y[i];
   }
 }
 
@@ -173,9 +180,9 @@ GlobalState Dynamics::gather_state() const {
   std::vector<std::int32_t> idx;
   std::vector<double> xy, v(2 * static_cast<std::size_t>(domain_.owned));
   owned_positions(idx, xy);
-  for (std::int32_t i = 0; i < domain_.owned; ++i) {
-    v[2 * i] = state_.vx[i];
-    v[2 * i + 1] = state_.vy[i];
+  for (std::size_t k = 0; k < owned_by_index_.size(); ++k) {  // in the order of owned_positions
+    v[2 * k] = state_.vx[owned_by_index_[k]];
+    v[2 * k + 1] = state_.vy[owned_by_index_[k]];
   }
   const auto all_idx = all_gather(idx, MPI_INT32_T, comm_);
   const auto all_xy = all_gather(xy, MPI_DOUBLE, comm_);

@@ -1,6 +1,9 @@
 #pragma once
 // Small networks and helpers shared by the fracture-engine tests (test_md_*, test_parallel_*).
+#include <algorithm>
 #include <cstdint>
+#include <numeric>
+#include <utility>
 #include <vector>
 
 #include "crnfrac/fracture.hpp"
@@ -50,6 +53,26 @@ inline void jiggle(Network& net, double amplitude, std::uint64_t seed) {
     net.position[i].x += amplitude * hashed_uniform(seed + 2 * i);
     net.position[i].y += amplitude * hashed_uniform(seed + 2 * i + 1);
   }
+}
+
+// Renumbers the atoms of `net` by a fixed pseudo-random permutation; the bond list keeps its order,
+// so every atom keeps the order of its bonds. Returns the new index of each old atom. The engine
+// lays a numbering this disordered out in memory in bands (halo.cpp).
+inline std::vector<std::int32_t> renumber_atoms(Network& net, std::uint64_t seed) {
+  const std::size_t n = net.atom_count();
+  std::vector<std::int32_t> order(n), label(n);
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [seed](std::int32_t i, std::int32_t j) {
+    return std::pair(hashed_uniform(seed + i), i) < std::pair(hashed_uniform(seed + j), j);
+  });
+  for (std::size_t k = 0; k < n; ++k) label[order[k]] = static_cast<std::int32_t>(k);
+  const Network original = net;
+  for (std::size_t i = 0; i < n; ++i) {
+    net.position[label[i]] = original.position[i];
+    net.grip[label[i]] = original.grip[i];
+  }
+  for (auto& bond : net.bonds) bond = {label[bond[0]], label[bond[1]]};
+  return label;
 }
 
 inline std::vector<Vec2> random_velocities(std::size_t n, double amplitude, std::uint64_t seed) {

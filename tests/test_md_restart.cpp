@@ -63,5 +63,21 @@ TEST(MdRestart, ContinuedRunIsBitwiseTheUninterruptedOne) {
   }
 }
 
+// The run file's rows are global atom indices whatever the ranks' memory order (bands here).
+TEST(MdRestart, FramesHoldTheAtomsInGlobalOrder) {
+  Sample sample = testing::honeycomb_strip(22, 24);
+  testing::renumber_atoms(sample.network, 3);
+  const FractureResult run = run_fracture(config(300), sample, honeycomb_elastic(Model{}), "frames.h5", false, MPI_COMM_WORLD);
+  MPI_Barrier(MPI_COMM_WORLD);
+  if (is_root()) {
+    h5::Handle f = h5::open_file("frames.h5");
+    ASSERT_EQ(h5::read_integers(f, "/particles/network/position/step", "frames.h5").back(), 300);
+    const auto frames = h5::read_doubles(f, "/particles/network/position/value", "frames.h5");
+    const std::size_t n = run.state.position.size();
+    ASSERT_EQ(frames.size() % (2 * n), 0u);
+    EXPECT_EQ(0, std::memcmp(frames.data() + frames.size() - 2 * n, run.state.position.data(), n * sizeof(Vec2)));
+  }
+}
+
 }  // namespace
 }  // namespace crnfrac

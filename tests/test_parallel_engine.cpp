@@ -22,8 +22,7 @@ Network strained_strip() {
   return net;
 }
 
-GlobalState run_strip(MPI_Comm comm, std::int64_t steps) {
-  const Network net = strained_strip();
+GlobalState run_strip(MPI_Comm comm, std::int64_t steps, const Network& net = strained_strip()) {
   const auto angles = derive_angles(net);
   const auto partition = partition_strips(net, mpi_size(comm), comm);
   DynamicsParams p;
@@ -58,6 +57,30 @@ TEST(ParallelEngine, BitwiseIndependentOfRankCount) {
     EXPECT_TRUE(bitwise_equal(serial.velocity, distributed.velocity));
     EXPECT_EQ(serial.broken, distributed.broken);
     EXPECT_EQ(serial.break_step, distributed.break_step);  // every bond broke in the same step
+    ok = !::testing::Test::HasFailure();
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  EXPECT_TRUE(ok);
+}
+
+// The memory order of the local atoms (index order or, for a disordered numbering, bands:
+// halo.cpp) does not change the trajectory.
+TEST(ParallelEngine, RenumberedAtomsGiveBitwiseTheSameTrajectory) {
+  const std::int64_t steps = 800;
+  Network renumbered = strained_strip();
+  const auto label = testing::renumber_atoms(renumbered, 7);
+  const GlobalState relabelled = run_strip(MPI_COMM_WORLD, steps, renumbered);
+  int ok = 1;
+  if (is_root()) {
+    const GlobalState serial = run_strip(MPI_COMM_SELF, steps);
+    std::vector<Vec2> position(serial.position.size()), velocity(serial.velocity.size());
+    for (std::size_t i = 0; i < position.size(); ++i) {
+      position[i] = relabelled.position[label[i]];
+      velocity[i] = relabelled.velocity[label[i]];
+    }
+    EXPECT_TRUE(bitwise_equal(serial.position, position));
+    EXPECT_TRUE(bitwise_equal(serial.velocity, velocity));
+    EXPECT_EQ(serial.break_step, relabelled.break_step);  // the same bonds broke in the same steps
     ok = !::testing::Test::HasFailure();
   }
   MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);

@@ -16,7 +16,7 @@ struct LocalDomain {
   int rank = 0;
   int ranks = 1;
   std::int32_t owned = 0;                  // local atoms [0, owned) are owned, the rest are ghosts
-  std::vector<std::int32_t> global_atom;   // global index of every local atom, ascending in each part
+  std::vector<std::int32_t> global_atom;   // global index of every local atom, each part in memory order (halo.cpp)
   std::vector<std::int32_t> global_bond;   // ascending global indices of the bonds held here
   struct Neighbour {
     int rank = 0;

@@ -51,7 +51,8 @@ public:
   void step();                        // one time step
   Observables observe();              // collective; valid between steps
   GlobalState gather_state() const;   // collective, full arrays on every rank
-  // Positions / broken flags of what this rank owns (atoms) or counts (bonds), with global indices.
+  // Positions / broken flags of what this rank owns (atoms) or counts (bonds), with their global
+  // indices in ascending order.
   void owned_positions(std::vector<std::int32_t>& index, std::vector<double>& xy) const;
   void counted_broken(std::vector<std::int32_t>& index, std::vector<std::int8_t>& flag) const;
   // Collective: every rank holding a bond has the same broken flag (throws std::logic_error).
@@ -82,6 +83,7 @@ private:
   AtomState state_;
   std::vector<double> fx_, fy_, dt_over_m_;
   std::vector<std::int64_t> break_step_;  // per local bond, -1 intact
+  std::vector<std::int32_t> owned_by_index_;  // owned local atoms by ascending global index (output rows)
   std::vector<std::int32_t> local_of_global_bond_;  // built by the first force_break (-1: not held)
   std::vector<double> bond_mid_x_;  // wrapped reference midpoint x of every local bond (tip position)
   bool forces_fresh_ = false;       // fx_/fy_ hold F(x, v) of the current state
