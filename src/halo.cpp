@@ -10,6 +10,7 @@
 #include <set>
 #include <string>
 #include <tuple>
+#include <utility>
 
 #include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
@@ -96,8 +97,15 @@ LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& ang
     if (owner[i] == d.rank) d.global_atom.push_back(static_cast<std::int32_t>(i));
   d.owned = static_cast<std::int32_t>(d.global_atom.size());
   d.global_atom.insert(d.global_atom.end(), mine.ghosts.begin(), mine.ghosts.end());
+  // Owned atoms bonded to a ghost go last: the force kernel evaluates the others while the halo
+  // exchange is in flight.
   const auto rank_of = memory_rank(net);
-  auto in_memory_order = [&](std::int32_t i, std::int32_t j) { return rank_of[i] < rank_of[j]; };
+  std::vector<std::uint8_t> bonded_to_ghost(net.atom_count(), 0);
+  for (const auto& [i, j] : net.bonds)
+    if (owner[i] != owner[j]) bonded_to_ghost[i] = bonded_to_ghost[j] = 1;
+  auto in_memory_order = [&](std::int32_t i, std::int32_t j) {
+    return std::pair(bonded_to_ghost[i], rank_of[i]) < std::pair(bonded_to_ghost[j], rank_of[j]);
+  };
   std::sort(d.global_atom.begin(), d.global_atom.begin() + d.owned, in_memory_order);
   std::sort(d.global_atom.begin() + d.owned, d.global_atom.end(), in_memory_order);
   d.global_bond = mine.bonds;
@@ -140,7 +148,11 @@ HaloExchange::HaloExchange(const LocalDomain& domain, MPI_Comm comm) : domain_(d
   requests_.resize(2 * domain.neighbours.size());
 }
 
-void HaloExchange::exchange(std::span<double* const> fields) {
+HaloExchange::~HaloExchange() { finish(); }
+
+void HaloExchange::start(std::span<double* const> fields) {
+  finish();
+  fields_.assign(fields.begin(), fields.end());
   const std::size_t nf = fields.size();
   constexpr int kTag = 41;
   for (std::size_t k = 0; k < domain_.neighbours.size(); ++k) {
@@ -160,15 +172,20 @@ void HaloExchange::exchange(std::span<double* const> fields) {
     }
     MPI_Isend(buf.data(), static_cast<int>(buf.size()), MPI_DOUBLE, nb.rank, kTag, comm_, &requests_[2 * k + 1]);
   }
+}
+
+void HaloExchange::finish() {
+  if (fields_.empty()) return;
   MPI_Waitall(static_cast<int>(requests_.size()), requests_.data(), MPI_STATUSES_IGNORE);
   for (std::size_t k = 0; k < domain_.neighbours.size(); ++k) {
     const auto& nb = domain_.neighbours[k];
-    for (std::size_t f = 0; f < nf; ++f) {
+    for (std::size_t f = 0; f < fields_.size(); ++f) {
       const double* src = recv_buffer_[k].data() + f * nb.recv.size();
-      double* dst = fields[f];
+      double* dst = fields_[f];
       for (std::size_t s = 0; s < nb.recv.size(); ++s) dst[nb.recv[s]] = src[s];
     }
   }
+  fields_.clear();
 }
 
 }  // namespace crnfrac

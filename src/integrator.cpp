@@ -94,9 +94,16 @@ Dynamics::Dynamics(const Network& net, const std::vector<Angle>& angles, const S
 
 void Dynamics::refresh_forces() {
   const double t0 = MPI_Wtime();
-  kernel_.compute(state_, fx_, fy_);
+  double halo = 0.0;
+  // The halo exchange posted by step() completes once the ghost-free atoms are done.
+  kernel_.compute(state_, fx_, fy_, [&] {
+    const double t1 = MPI_Wtime();
+    halo_.finish();
+    halo = MPI_Wtime() - t1;
+  });
   for (const std::int32_t b : kernel_.last_breaks()) break_step_[b] = step_;  // (the breaks were checked on x_n)
-  force_seconds_ += MPI_Wtime() - t0;
+  force_seconds_ += MPI_Wtime() - t0 - halo;
+  halo_seconds_ += halo;
   forces_fresh_ = true;
 }
 
@@ -108,7 +115,7 @@ void Dynamics::step() {
   force_seconds_ += MPI_Wtime() - t0;  // the update is part of the compute phase
   const double t1 = MPI_Wtime();
   std::array<double*, 4> fields{state_.x.data(), state_.y.data(), state_.vx.data(), state_.vy.data()};
-  halo_.exchange(fields);
+  halo_.start(fields);  // finished by the next force evaluation
   halo_seconds_ += MPI_Wtime() - t1;
   forces_fresh_ = false;
   ++step_;
@@ -231,7 +238,10 @@ void Dynamics::verify_break_consistency() const {
   if (bad) throw std::logic_error(fmt::format("{} bonds have different broken flags on different ranks", bad));
 }
 
+Dynamics::~Dynamics() { halo_.finish(); }  // (before the fields it writes go)
+
 void Dynamics::restore(const GlobalState& g) {
+  halo_.finish();  // a pending exchange would overwrite the restored ghosts
   for (std::size_t k = 0; k < domain_.global_atom.size(); ++k) {
     const auto i = domain_.global_atom[k];
     state_.x[k] = g.position[i].x;

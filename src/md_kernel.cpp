@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <functional>
 #include <stdexcept>
 
 namespace crnfrac {
@@ -137,6 +138,16 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
       gather_entry_[k * owned + i] = static_cast<std::int32_t>(s * nl + n);
     }
   }
+  // The leading whole chunks of atoms whose slots all hold owned atoms: their vertex pass reads
+  // no ghost (padding slots point at the atom itself).
+  std::size_t ghost_free = 0;
+  while (ghost_free < static_cast<std::size_t>(owned)) {
+    bool reads_ghost = false;
+    for (std::size_t k = 0; k < slots; ++k) reads_ghost |= neighbour_[k * nl + ghost_free] >= owned;
+    if (reads_ghost) break;
+    ++ghost_free;
+  }
+  ghost_free_end_ = ghost_free / kChunk * kChunk;
   neighbour_run_ = constant_offset_runs(neighbour_, nl);
   gather_run_ = constant_offset_runs(gather_entry_, static_cast<std::size_t>(owned));
 }
@@ -215,7 +226,7 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
 // spilled most of them); short loops keep each in registers. Every atom's sums still run over
 // its slots and then its slot pairs in order, so the result is that of the one-loop form.
 template <int S, bool Damped>
-int vertex_pass(std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
+int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
                 const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict nbr,
                 const std::int32_t* __restrict run, const std::int32_t* __restrict image_x,
                 const std::int32_t* __restrict image_y, std::int32_t* __restrict live,
@@ -228,8 +239,8 @@ int vertex_pass(std::size_t nl, std::size_t owned, const double* __restrict x, c
   } ch;
   const std::size_t chunks = chunk_count(nl);
   std::int64_t died = 0;
-  for (std::size_t chunk = 0, first = 0; first < nl; ++chunk, first += kChunk) {
-    const std::size_t m = std::min(kChunk, nl - first);
+  for (std::size_t chunk = begin / kChunk, first = begin; first < end; ++chunk, first += kChunk) {
+    const std::size_t m = std::min(kChunk, end - first);
     for (std::size_t j = 0; j < m; ++j) ch.sx[j] = ch.sy[j] = ch.power[j] = 0.0;
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
@@ -321,16 +332,22 @@ void gather(std::size_t owned, const std::int32_t* __restrict entry, const std::
 
 }  // namespace
 
-int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<double> fy) {
+int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<double> fy,
+                        const std::function<void()>& ghosts_ready) {
   const Model& m = p_.model;
   const Coefficients c{box_.length.x, box_.length.y, box_.tilt, m.k_r, m.a, p_.eta * m.k_r,
                        p_.breaking ? m.eps() * m.eps() : INFINITY, m.k_theta, m.cos_theta0, p_.eta};
   const std::size_t nl = local_, owned = static_cast<std::size_t>(domain_.owned);
   auto run = [&]<int S, bool Damped>() {
-    const int died = vertex_pass<S, Damped>(nl, owned, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(), neighbour_.data(),
-                                            neighbour_run_.data(), image_x_.data(), image_y_.data(), live_.data(),
-                                            present_.data(), c, fx.data(), fy.data(), push_x_.data(),
-                                            push_y_.data(), work_.data());
+    auto pass = [&](std::size_t begin, std::size_t end) {
+      return vertex_pass<S, Damped>(begin, end, nl, owned, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(),
+                                    neighbour_.data(), neighbour_run_.data(), image_x_.data(), image_y_.data(),
+                                    live_.data(), present_.data(), c, fx.data(), fy.data(), push_x_.data(),
+                                    push_y_.data(), work_.data());
+    };
+    int died = pass(0, ghost_free_end_);
+    if (ghosts_ready) ghosts_ready();
+    died += pass(ghost_free_end_, nl);
     gather<S>(owned, gather_entry_.data(), gather_run_.data(), push_x_.data(),
               push_y_.data(), fx.data(), fy.data());
     return died;

@@ -16,7 +16,9 @@ struct LocalDomain {
   int rank = 0;
   int ranks = 1;
   std::int32_t owned = 0;                  // local atoms [0, owned) are owned, the rest are ghosts
-  std::vector<std::int32_t> global_atom;   // global index of every local atom, each part in memory order (halo.cpp)
+  // Global index of every local atom: owned atoms bonded only to owned atoms, owned atoms bonded
+  // to a ghost, ghosts; each part in memory order (halo.cpp).
+  std::vector<std::int32_t> global_atom;
   std::vector<std::int32_t> global_bond;   // ascending global indices of the bonds held here
   struct Neighbour {
     int rank = 0;
@@ -34,15 +36,23 @@ LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& ang
                                MPI_Comm comm);
 
 // Sends the owned entries of `fields` that neighbours hold as ghosts and receives the ghost
-// entries, all fields in one message per neighbour (MPI_Isend/MPI_Irecv).
+// entries, all fields in one message per neighbour (MPI_Isend/MPI_Irecv). start() posts the
+// messages and finish() waits and writes the ghosts, so work on owned atoms can go in between.
 class HaloExchange {
 public:
   HaloExchange(const LocalDomain& domain, MPI_Comm comm);
-  void exchange(std::span<double* const> fields);
+  ~HaloExchange();  // completes a pending exchange
+  HaloExchange(const HaloExchange&) = delete;
+  HaloExchange& operator=(const HaloExchange&) = delete;
+
+  void start(std::span<double* const> fields);  // the owned entries must not change until finish()
+  void finish();                                // no-op without a pending exchange
+  void exchange(std::span<double* const> fields) { start(fields); finish(); }
 
 private:
   const LocalDomain& domain_;
   MPI_Comm comm_;
+  std::vector<double*> fields_;  // of the pending exchange (empty: none)
   std::vector<std::vector<double>> send_buffer_, recv_buffer_;
   std::vector<MPI_Request> requests_;
 };

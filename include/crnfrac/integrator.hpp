@@ -1,7 +1,8 @@
 #pragma once
 // Time integration and strip loading. Dynamics advances one rank's part of the network with
-// semi-implicit (symplectic) Euler: v += dt F(x, v) / m; x += dt v; halo exchange; the break check
-// runs at the start of the next force evaluation, i.e. on the updated positions. Grip atoms
+// semi-implicit (symplectic) Euler: v += dt F(x, v) / m; x += dt v; halo exchange (posted by the
+// step, completed inside the next force evaluation once the atoms that need no ghost are done);
+// the break check runs at the start of the next force evaluation, i.e. on the updated positions. Grip atoms
 // (and any other frozen atom) keep their positions and zero velocity. The loading helpers act on
 // the global network before the run starts (physics.md section 1, "Strip geometry").
 #include <mpi.h>
@@ -47,6 +48,9 @@ public:
   Dynamics(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
            const DynamicsParams& params, std::span<const std::uint8_t> frozen, std::span<const Vec2> velocity,
            std::span<const std::uint8_t> broken, MPI_Comm comm);
+  ~Dynamics();
+  Dynamics(const Dynamics&) = delete;
+  Dynamics& operator=(const Dynamics&) = delete;
 
   void step();                        // one time step
   Observables observe();              // collective; valid between steps

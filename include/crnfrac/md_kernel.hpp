@@ -10,6 +10,7 @@
 // sum runs in an order fixed by the global topology and every term depends only on the
 // bitwise-identical positions of its atoms, so forces do not depend on the rank count.
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -44,8 +45,11 @@ public:
              const KernelParams& params, std::span<const std::uint8_t> broken);
 
   // Breaks bonds with r > eps (if breaking), then writes the forces on the owned atoms.
-  // Returns the number of bonds held here that broke in this call.
-  int compute(const AtomState& s, std::span<double> fx, std::span<double> fy);
+  // Returns the number of bonds held here that broke in this call. The leading owned atoms bonded
+  // only to owned atoms go first; `ghosts_ready` is called before the first atom that reads a
+  // ghost, so a halo exchange can complete there while the rest was computed.
+  int compute(const AtomState& s, std::span<double> fx, std::span<double> fy,
+              const std::function<void()>& ghosts_ready = {});
 
   LocalEnergy energy(const AtomState& s) const;  // potential energy, broken bonds at the plateau
   // Sum over calls of the dashpot power of the counted terms (times dt: the dissipated energy).
@@ -74,6 +78,7 @@ private:
   Box box_;
   std::size_t local_ = 0;  // local atoms (owned + ghosts)
   int slots_ = 0;          // 3 or 4
+  std::size_t ghost_free_end_ = 0;  // atoms [0, ghost_free_end_) read no ghost; a multiple of the chunk
   // Slot k of local atom v at [k * local_ + v]. A padding slot (degree below slots_, or a ghost's
   // bond beyond the halo) points at v's own image one box length away along x and is dead.
   std::vector<std::int32_t> neighbour_;
