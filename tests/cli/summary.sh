@@ -4,7 +4,8 @@
 # (a record, exit 0); the run stores the Rayleigh speed of the uniformly strained strip, the same
 # from the built-in honeycomb torus and from a torus given by the deck key 'torus', and a run file
 # without it summarises as unknown (null), never NaN; bad input (not a run file, no seed, a window shorter than the transient, a
-# run cut short while the crack still ran) gives one "crnfrac: error:" line and exit status 2.
+# run cut short while the crack still ran) gives one "crnfrac: error:" line and exit status 2;
+# tools/tip-bonds reads the arrested crack's tip.
 set -euo pipefail
 : "${CRNFRAC:?set CRNFRAC to the crnfrac binary}"
 mpirun=(mpirun -n 2 --oversubscribe)
@@ -80,6 +81,29 @@ r = json.load(open(sys.argv[1]))
 assert r["outcome"] == "arrested" and r["v_over_cR"] == 0 and r["dLdt_over_v"] is None, r
 PY
 then echo "ok   arrested crack"; else fail "arrested crack"; cat arrested.json; fi
+
+# tools/tip-bonds on cracks driven 40 ahead at 0.5, 1 and 1.5 Delta_G, which all stop at the same
+# tip: its bonds are intact (stretch below 1), and the static thresholds extrapolated linearly from
+# the three agree within 10%, falling slightly with the driving (the tip field stiffens).
+for ratio in 0.5 1.5; do
+  "${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" --set delta_ratio=$ratio --set steps=5000 --set drive_speed=1 \
+    --set drive_length=40 -o arrested$ratio.h5 2>/dev/null >/dev/null
+done
+if "$CRNFRAC_SOURCE_DIR/tools/tip-bonds" arrested0.5.h5 arrested.h5 arrested1.5.h5 >tip.txt && $py - tip.txt <<'PY'
+import re, sys
+lines = open(sys.argv[1]).read().splitlines()
+assert len(lines) == 3, lines
+tips, thresholds = [], []
+for line, ratio in zip(lines, (0.5, 1.0, 1.5)):
+    print("  " + line)
+    tips.append(float(re.search(r"tip x ([0-9.]+),", line).group(1)))
+    stretch = float(re.search(r"near the tip: ([0-9.]+) at", line).group(1))
+    thresholds.append(float(re.search(r"threshold ([0-9.]+) Delta_G", line).group(1)))
+    assert 0.05 < stretch < 1.0 and thresholds[-1] > ratio, (stretch, thresholds[-1])
+assert max(tips) - min(tips) < 1.0, tips
+assert thresholds[0] >= thresholds[1] >= thresholds[2] and thresholds[0] / thresholds[2] < 1.1, thresholds
+PY
+then echo "ok   tip bonds of arrested cracks"; else fail "tip bonds"; cat tip.txt; fi
 
 # expect_bad NAME NEEDLE FILE [OPTIONS...]
 expect_bad() {
