@@ -241,8 +241,12 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   // The run stops when any broken bond reaches the end zone (the engine's tip is the furthest
   // broken bond): a crack whose damage ahead of the main tip got there has run through.
   double tip_x = rep.x_seed_tip, damage_x = rep.x_seed_tip;
+  std::vector<TipPoint> front;  // the damage front (furthest broken bond), each time it moves
   for (std::int32_t b : events) {
-    damage_x = std::max(damage_x, graph.midpoint(b).x);
+    if (graph.midpoint(b).x > damage_x) {
+      damage_x = graph.midpoint(b).x;
+      front.push_back({break_time[b], damage_x, graph.midpoint(b).y});
+    }
     graph.add(b, false);
     if (!graph.seeded(b)) continue;
     const std::int32_t f = graph.front(b);
@@ -263,10 +267,20 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   const double still = t_end - rep.t_last_advance;
   const bool arrested = !reached_end && (still > opt.arrest_fraction * t_end || (opt.arrest_time > 0 && still >= opt.arrest_time));
 
-  // Steady window: past the start-up transient, short of the end zone.
+  // Steady window: past the start-up transient, short of the end zone. If the main tip jumped
+  // across it (it linked up with damage ahead: a macro-branched CRN crack), the damage front
+  // gives v instead (physics.md section 8: branches lag, so it is the tip where it differs).
   std::vector<double> ts, xs;
-  for (const TipPoint& p : rep.tip)
-    if (p.x >= window_from && p.x <= window_to) ts.push_back(p.t), xs.push_back(p.x);
+  auto in_window = [&](const std::vector<TipPoint>& points) {
+    ts.clear(), xs.clear();
+    for (const TipPoint& p : points)
+      if (p.x >= window_from && p.x <= window_to) ts.push_back(p.t), xs.push_back(p.x);
+  };
+  in_window(rep.tip);
+  if (reached_end && !arrested && ts.size() < 5) {
+    in_window(front);
+    rep.v_from_damage_front = true;
+  }
   if (arrested) {
     rep.window_t0 = 0, rep.window_t1 = rep.t_last_advance, rep.window_x0 = rep.x_seed_tip, rep.window_x1 = tip_x;
   } else if (!reached_end) {

@@ -1,6 +1,7 @@
 // Crack measurements on prescribed break histories, where v, L(t) and the branches are known.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "crnfrac/crack.hpp"
@@ -45,6 +46,35 @@ TEST(Crack, StraightZigzagCrackHasExactVelocityAndSurfaceRate) {
   EXPECT_EQ(r.outcome, CrackOutcome::through);
   // One vertical bond per sqrt(3) a along a zigzag midline: dL/dt = eps v / (sqrt(3) a).
   EXPECT_NEAR(r.length_rate_mean / v, 5.0 / (std::sqrt(3.0) * 4.0), 0.02);
+}
+
+// A main crack that links up with the damage ahead of it only after that damage crossed the
+// steady window (as in a macro-branched CRN) has no tip points there; v comes from the damage
+// front, which moved at the crack speed.
+TEST(Crack, MainTipJumpingAcrossTheWindowIsFittedOnTheDamageFront) {
+  const double v = 1.1;
+  StraightCrack c(60.0, v);
+  const CrackReport straight = measure_crack(c.net, c.when, c.seed, 400.0, {});
+  ASSERT_FALSE(straight.v_from_damage_front);
+  // Hold back the first midline bond ahead of the window until the rest of the crack has broken.
+  std::size_t gap = 0;
+  double gap_x = INFINITY, last = 0.0;
+  for (std::size_t b = 0; b < c.when.size(); ++b) {
+    if (c.when[b] == kIntact) continue;
+    last = std::max(last, c.when[b]);
+    const double x = c.midpoint(b).x;
+    if (x > straight.window_x0 - 10.0 && x < gap_x) gap = b, gap_x = x;
+  }
+  ASSERT_LT(gap_x, straight.window_x0);
+  c.when[gap] = last + 50.0;
+  const CrackReport r = measure_crack(c.net, c.when, c.seed, 400.0, {});
+  EXPECT_TRUE(r.v_from_damage_front);
+  EXPECT_NEAR(r.v, v, 1e-9);
+  EXPECT_GE(r.window_points, 5);
+  EXPECT_EQ(r.outcome, CrackOutcome::through);
+  int main_tip_points = 0;  // the premise: the main tip has (almost) no points in the window
+  for (const TipPoint& p : r.tip) main_tip_points += p.x >= r.window_x0 && p.x <= r.window_x1;
+  EXPECT_LT(main_tip_points, 5);
 }
 
 TEST(Crack, FreeEndedStripFollowsTheCrackFromItsFreeEnd) {

@@ -47,6 +47,7 @@ struct CrackReport {
   double window_t0 = 0, window_t1 = 0, window_x0 = 0, window_x1 = 0;
   int window_points = 0;
   double v = 0, v_err = 0;  // 0 for an arrested crack
+  bool v_from_damage_front = false;  // the main tip had fewer than 5 points in the window
   double tip_x_final = 0, t_last_advance = 0;  // where and when the main-crack tip last moved forward
   // L(t) and smoothed dL/dt on a uniform grid of step dt_grid.
   double dt_grid = 0, smoothing_time = 0;  // dL/dt: linear regression of L over a moving window of smoothing_time
@@ -66,8 +67,9 @@ struct CrackReport {
 // the dL/dt statistics over [0, t_last_advance]) if its tip stays short of the end zone and has
 // not advanced in the last arrest_fraction * t_end of the run. Throws InputError if there is no
 // seed, if the steady window is empty (the sample is shorter than the transient plus the end
-// zone), if it holds fewer than 5 tip points of a crack that ran through (too short for the
-// transient), or if the crack was still advancing when the run ended short of the end zone.
+// zone), if it holds fewer than 5 points of a crack that ran through (too short for the
+// transient; where the main tip jumped across the window, v is fitted to the damage front, the
+// furthest broken bond), or if the crack was still advancing when the run ended short of the end zone.
 CrackReport measure_crack(const Network& reference, std::span<const double> break_time,
                           std::span<const std::uint8_t> seed, double t_end, const CrackOptions& options);
 

@@ -94,7 +94,8 @@ void add_summary(CLI::App& app) {
                   {"v_over_cR_strained", number_or_null(v_cR_strained)},
                   {"v_over_cR_strained_err", number_or_null(r.v_err / c_R_strained)},
                   {"window", {{"t0", r.window_t0}, {"t1", r.window_t1}, {"x0", r.window_x0}, {"x1", r.window_x1},
-                              {"tip_points", r.window_points}}},
+                              {"tip_points", r.window_points},
+                              {"fitted", r.v_from_damage_front ? "damage front" : "main-crack tip"}}},
                   {"tip_x_final", r.tip_x_final},
                   {"t_last_advance", r.t_last_advance},
                   {"dLdt_mean", r.length_rate_mean},
@@ -121,9 +122,10 @@ void add_summary(CLI::App& app) {
       say("  arrested: the tip stopped at x = {:.4g} at t = {:.4g} (run ended at t = {:.4g}); v = 0\n", r.tip_x_final,
           r.t_last_advance, run.t_end);
     else
-      say("  v/c_R = {} +- {} (v = {:.4g} +- {:.2g}); steady window t = {:.4g}..{:.4g}, x = {:.4g}..{:.4g} ({} tip points)\n",
+      say("  v/c_R = {} +- {} (v = {:.4g} +- {:.2g}); steady window t = {:.4g}..{:.4g}, x = {:.4g}..{:.4g} ({} points of "
+          "the {})\n",
           shown(v_cR), shown(v_err_cR, "{:.2g}"), r.v, r.v_err, r.window_t0, r.window_t1, r.window_x0, r.window_x1,
-          r.window_points);
+          r.window_points, r.v_from_damage_front ? "damage front: the main tip jumped across the window" : "main-crack tip");
     say("  uniformly strained strip (strain_yy {}): c_R_strained = {}, v/c_R_strained = {}\n", shown(param("strain_yy")),
         shown(c_R_strained), shown(v_cR_strained));
     say("  dL/dt / c_R: mean {}, RMS {} (moving regression over {:.4g}); (dL/dt)/v = {} (straight zigzag: 0.722); "
