@@ -288,8 +288,8 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
                                  "run ended at t = {:.4g}, short of the end zone x = {:.4g}: run more steps", tip_x,
                                  rep.t_last_advance, t_end, window_to));
   } else if (ts.size() < 5) {
-    throw InputError(fmt::format("crack measurement: the steady window (tip between x = {:.4g} and {:.4g}) holds {} tip "
-                                 "points, fewer than 5: the sample is too short for a transient of {:.4g}", window_from,
+    throw InputError(fmt::format("crack measurement: the steady window (tip between x = {:.4g} and {:.4g}) holds {} "
+                                 "advances of the tip, fewer than 5: the sample is too short for a transient of {:.4g}", window_from,
                                  window_to, ts.size(), transient));
   } else {
     const LineFit fit = fit_line(ts, xs);
