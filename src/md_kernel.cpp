@@ -14,11 +14,11 @@ constexpr std::size_t pair_index(std::size_t k, std::size_t l, std::size_t slots
   return k * slots - k * (k + 1) / 2 + (l - k - 1);
 }
 
-// The hot loops run over chunks of at most kChunk atoms: their per-chunk buffers (22 KB for 3
-// slots) stay in the L1 cache. Chunks end where a run of constant neighbour offsets begins or
-// ends (chunk_atoms), so lattice-ordered atoms load contiguously even where a strip's levels are
-// about a chunk long; runs shorter than kMinRun are not worth a chunk of their own (loop overhead).
-constexpr std::size_t kChunk = 128, kMinRun = 32;
+// The hot loops run over chunks of kChunk atoms: their per-chunk buffers (22 KB for 3 slots) stay
+// in the L1 cache. Shorter chunks find more constant-offset runs but cost more in loop overhead
+// (measured on the 44k honeycomb: 64 and 32 a little slower, 16 half as fast).
+constexpr std::size_t kChunk = 128;
+constexpr std::size_t chunk_count(std::size_t n) { return (n + kChunk - 1) / kChunk; }
 constexpr std::int32_t kGatheredRun = INT32_MIN;
 
 // 1/sqrt(r2) to a few ulp without a double square root and divide, which bound the bond loop's
@@ -32,50 +32,24 @@ inline double inverse_sqrt(double r2) {
   return y;
 }
 
-}  // namespace
-
-BondKernel::Chunking BondKernel::chunk_atoms(const std::vector<std::int32_t>& index, std::size_t length,
-                                             std::span<const std::size_t> bounds) {
-  const std::size_t rows = length == 0 ? 0 : index.size() / length;
-  auto offset = [&](std::size_t k, std::size_t i) {
-    return static_cast<std::int64_t>(index[k * length + i]) - static_cast<std::int64_t>(i);
-  };
-  // run[i]: atoms from i on (within its range) with the same offsets as i in every row
-  std::vector<std::size_t> run(length, 1);
-  for (std::size_t r = 0; r + 1 < bounds.size(); ++r)
-    for (std::size_t i = bounds[r + 1]; i-- > bounds[r];) {
-      bool same = i + 1 < bounds[r + 1];
-      for (std::size_t k = 0; k < rows && same; ++k) same = offset(k, i + 1) == offset(k, i);
-      if (same) run[i] = run[i + 1] + 1;
-    }
-  Chunking c;
-  for (std::size_t r = 0; r + 1 < bounds.size(); ++r) {
-    if (r > 0) c.range_start.push_back(c.first.size());
-    for (std::size_t i = bounds[r]; i < bounds[r + 1];) {
-      std::size_t end = i;
-      if (run[i] >= kMinRun) {
-        end = i + std::min(run[i], kChunk);
-      } else {  // up to a run worth its own chunk
-        while (end < bounds[r + 1] && end - i < kChunk && (end == i || run[end] < kMinRun)) ++end;
-      }
-      c.first.push_back(static_cast<std::int32_t>(i));
-      i = end;
-    }
-  }
-  c.first.push_back(static_cast<std::int32_t>(length));
-  const std::size_t chunks = c.first.size() - 1;
-  c.offset.assign(rows * chunks, kGatheredRun);
+// Per chunk of every row of `index` (rows of `length` entries): the offset d if the chunk's
+// entries are i + d for its atoms i (a run of constant offset: contiguous loads), else kGatheredRun.
+// Lattice-ordered atoms have long such runs; disordered ones fall back to gathers.
+std::vector<std::int32_t> constant_offset_runs(const std::vector<std::int32_t>& index, std::size_t length) {
+  const std::size_t rows = length == 0 ? 0 : index.size() / length, chunks = chunk_count(length);
+  std::vector<std::int32_t> run(rows * chunks, kGatheredRun);
   for (std::size_t k = 0; k < rows; ++k)
     for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
-      const std::size_t first = c.first[chunk], end = c.first[chunk + 1];
+      const std::size_t first = chunk * kChunk, end = std::min(length, first + kChunk);
+      const std::int64_t d = static_cast<std::int64_t>(index[k * length + first]) - static_cast<std::int64_t>(first);
       bool constant = true;
-      for (std::size_t i = first; i < end && constant; ++i) constant = offset(k, i) == offset(k, first);
-      if (constant) c.offset[k * chunks + chunk] = static_cast<std::int32_t>(offset(k, first));
+      for (std::size_t i = first; i < end && constant; ++i)
+        constant = static_cast<std::int64_t>(index[k * length + i]) - static_cast<std::int64_t>(i) == d;
+      if (constant) run[k * chunks + chunk] = static_cast<std::int32_t>(d);
     }
-  return c;
+  return run;
 }
 
-namespace {
 }  // namespace
 
 BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angles, const LocalDomain& domain,
@@ -164,8 +138,8 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
       gather_entry_[k * owned + i] = static_cast<std::int32_t>(s * nl + n);
     }
   }
-  // The leading atoms whose slots all hold owned atoms: their vertex pass reads no ghost (padding
-  // slots point at the atom itself). They are chunked apart from the rest.
+  // The leading whole chunks of atoms whose slots all hold owned atoms: their vertex pass reads
+  // no ghost (padding slots point at the atom itself).
   std::size_t ghost_free = 0;
   while (ghost_free < static_cast<std::size_t>(owned)) {
     bool reads_ghost = false;
@@ -173,9 +147,9 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
     if (reads_ghost) break;
     ++ghost_free;
   }
-  const std::size_t vertex_bounds[] = {0, ghost_free, nl}, gather_bounds[] = {0, static_cast<std::size_t>(owned)};
-  vertex_chunks_ = chunk_atoms(neighbour_, nl, vertex_bounds);
-  gather_chunks_ = chunk_atoms(gather_entry_, static_cast<std::size_t>(owned), gather_bounds);
+  ghost_free_end_ = ghost_free / kChunk * kChunk;
+  neighbour_run_ = constant_offset_runs(neighbour_, nl);
+  gather_run_ = constant_offset_runs(gather_entry_, static_cast<std::size_t>(owned));
 }
 
 namespace {
@@ -252,11 +226,9 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
 // spilled most of them); short loops keep each in registers. Every atom's sums still run over
 // its slots and then its slot pairs in order, so the result is that of the one-loop form.
 template <int S, bool Damped>
-int vertex_pass(std::size_t chunk_begin, std::size_t chunk_end, const std::int32_t* __restrict chunk_first,
-                std::size_t chunks, std::size_t nl, std::size_t owned, const double* __restrict x,
-                const double* __restrict y, const double* __restrict vx, const double* __restrict vy,
-                const std::int32_t* __restrict nbr, const std::int32_t* __restrict run,
-                const std::int32_t* __restrict image_x,
+int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
+                const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict nbr,
+                const std::int32_t* __restrict run, const std::int32_t* __restrict image_x,
                 const std::int32_t* __restrict image_y, std::int32_t* __restrict live,
                 const std::int32_t* __restrict present, const Coefficients c, double* __restrict fx,
                 double* __restrict fy, double* __restrict push_x, double* __restrict push_y,
@@ -265,9 +237,10 @@ int vertex_pass(std::size_t chunk_begin, std::size_t chunk_end, const std::int32
     double ux[S][kChunk], uy[S][kChunk], iu[S][kChunk], lu[S][kChunk], wx[S][kChunk], wy[S][kChunk];
     double sx[kChunk], sy[kChunk], power[kChunk];
   } ch;
+  const std::size_t chunks = chunk_count(nl);
   std::int64_t died = 0;
-  for (std::size_t chunk = chunk_begin; chunk < chunk_end; ++chunk) {
-    const std::size_t first = chunk_first[chunk], m = chunk_first[chunk + 1] - first;
+  for (std::size_t chunk = begin / kChunk, first = begin; first < end; ++chunk, first += kChunk) {
+    const std::size_t m = std::min(kChunk, end - first);
     for (std::size_t j = 0; j < m; ++j) ch.sx[j] = ch.sy[j] = ch.power[j] = 0.0;
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
@@ -340,11 +313,12 @@ void add_pushes(std::size_t m, Entry entry, const double* __restrict push_x, con
 // Adds to every owned atom's self force (written by the vertex pass) the pushes of its neighbours
 // in its bond-slot order.
 template <int S>
-void gather(std::size_t owned, const std::int32_t* __restrict entry, const std::int32_t* __restrict chunk_first,
-            std::size_t chunks, const std::int32_t* __restrict run, const double* __restrict push_x,
-            const double* __restrict push_y, double* __restrict fx, double* __restrict fy) {
-  for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
-    const std::size_t first = chunk_first[chunk], m = chunk_first[chunk + 1] - first;
+void gather(std::size_t owned, const std::int32_t* __restrict entry, const std::int32_t* __restrict run,
+            const double* __restrict push_x, const double* __restrict push_y, double* __restrict fx,
+            double* __restrict fy) {
+  const std::size_t chunks = chunk_count(owned);
+  for (std::size_t chunk = 0, first = 0; first < owned; ++chunk, first += kChunk) {
+    const std::size_t m = std::min(kChunk, owned - first);
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
       const std::int32_t offset = run[k * chunks + chunk];
@@ -365,19 +339,17 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
                        p_.breaking ? m.eps() * m.eps() : INFINITY, m.k_theta, m.cos_theta0, p_.eta};
   const std::size_t nl = local_, owned = static_cast<std::size_t>(domain_.owned);
   auto run = [&]<int S, bool Damped>() {
-    const Chunking& v = vertex_chunks_;
-    auto pass = [&](std::size_t chunk_begin, std::size_t chunk_end) {
-      return vertex_pass<S, Damped>(chunk_begin, chunk_end, v.first.data(), v.count(), nl, owned, s.x.data(),
-                                    s.y.data(), s.vx.data(), s.vy.data(), neighbour_.data(), v.offset.data(),
-                                    image_x_.data(), image_y_.data(), live_.data(), present_.data(), c, fx.data(),
-                                    fy.data(), push_x_.data(), push_y_.data(), work_.data());
+    auto pass = [&](std::size_t begin, std::size_t end) {
+      return vertex_pass<S, Damped>(begin, end, nl, owned, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(),
+                                    neighbour_.data(), neighbour_run_.data(), image_x_.data(), image_y_.data(),
+                                    live_.data(), present_.data(), c, fx.data(), fy.data(), push_x_.data(),
+                                    push_y_.data(), work_.data());
     };
-    int died = pass(0, v.range_start[0]);
+    int died = pass(0, ghost_free_end_);
     if (ghosts_ready) ghosts_ready();
-    died += pass(v.range_start[0], v.count());
-    const Chunking& g = gather_chunks_;
-    gather<S>(owned, gather_entry_.data(), g.first.data(), g.count(), g.offset.data(), push_x_.data(), push_y_.data(),
-              fx.data(), fy.data());
+    died += pass(ghost_free_end_, nl);
+    gather<S>(owned, gather_entry_.data(), gather_run_.data(), push_x_.data(),
+              push_y_.data(), fx.data(), fy.data());
     return died;
   };
   int died = 0;
@@ -472,7 +444,7 @@ void BondKernel::set_accumulators(double dissipation_sum, double removed) {
 
 std::size_t BondKernel::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-  return bytes(neighbour_) + bytes(vertex_chunks_.first) + bytes(vertex_chunks_.offset) + bytes(gather_chunks_.first) + bytes(gather_chunks_.offset) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
+  return bytes(neighbour_) + bytes(neighbour_run_) + bytes(gather_run_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
          bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + bytes(broken_) + bytes(bond_counted_) +
          bytes(last_breaks_);
 }

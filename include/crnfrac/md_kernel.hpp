@@ -67,17 +67,6 @@ public:
   std::size_t memory_bytes() const;
 
 private:
-  // The atoms of a pass cut into chunks: chunk c is [first[c], first[c + 1]); offset[k * count() + c]
-  // is the constant offset of index row k over chunk c, or INT32_MIN (gathered). Each range of
-  // `bounds` after the first starts a chunk, at range_start.
-  struct Chunking {
-    std::vector<std::int32_t> first;  // and the end
-    std::vector<std::int32_t> offset;
-    std::vector<std::size_t> range_start;
-    std::size_t count() const { return first.size() - 1; }
-  };
-  static Chunking chunk_atoms(const std::vector<std::int32_t>& index, std::size_t length,
-                              std::span<const std::size_t> bounds);
   void record_breaks(const AtomState& s);
   // Separation from local atom v to its slot-k neighbour (periodic image included).
   double slot_dx(const AtomState& s, std::size_t k, std::size_t v) const;
@@ -89,9 +78,11 @@ private:
   Box box_;
   std::size_t local_ = 0;  // local atoms (owned + ghosts)
   int slots_ = 0;          // 3 or 4
+  std::size_t ghost_free_end_ = 0;  // atoms [0, ghost_free_end_) read no ghost; a multiple of the chunk
   // Slot k of local atom v at [k * local_ + v]. A padding slot (degree below slots_, or a ghost's
   // bond beyond the halo) points at v's own image one box length away along x and is dead.
   std::vector<std::int32_t> neighbour_;
+  std::vector<std::int32_t> neighbour_run_;     // per slot and chunk of atoms: constant offset or none
   // Per-slot flags are 32-bit like the neighbour index: with byte flags the vectoriser unrolls the
   // hot loops 8-fold (64 bytes per vector) and spills (measured: 1.2x slower).
   using SlotFlag = std::int32_t;
@@ -102,8 +93,7 @@ private:
   std::vector<SlotFlag> present_;
   std::vector<double> push_x_, push_y_;         // force of v's angles on its slot-k neighbour; a zero at the end
   std::vector<std::int32_t> gather_entry_;      // owned atom i, slot k: its entry in push_ at [k * owned + i]
-  Chunking vertex_chunks_;                      // of the local atoms; the second range reads ghosts
-  Chunking gather_chunks_;                      // of the owned atoms
+  std::vector<std::int32_t> gather_run_;        // per slot and chunk of owned atoms: constant offset or none
   std::vector<double> work_;                    // per local atom: dashpot power summed over calls (owned count)
   // per local bond
   std::vector<std::uint8_t> broken_;            // persistent flag, kept in step with live_
