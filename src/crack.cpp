@@ -164,6 +164,20 @@ std::vector<std::int32_t> shortest_path(const CrackGraph& g, const std::vector<s
   return path;
 }
 
+// A step function on the ascending `grid`: `initial` before the first of n events (at the
+// ascending times time_of(i)), value_of(i) from event i on.
+template <typename Time, typename Value>
+std::vector<double> step_function(std::span<const double> grid, std::size_t n, Time time_of, Value value_of,
+                                  double initial) {
+  std::vector<double> out(grid.size());
+  std::size_t passed = 0;
+  for (std::size_t k = 0; k < grid.size(); ++k) {
+    while (passed < n && time_of(passed) <= grid[k]) ++passed;
+    out[k] = passed ? value_of(passed - 1) : initial;
+  }
+  return out;
+}
+
 }  // namespace
 
 SmoothedRate smoothed_rate(std::span<const double> time, std::span<const double> value, double window, double t0, double t1) {
@@ -302,13 +316,10 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   const int grid = 1000;
   rep.dt_grid = t_end / grid;
   const double tau = opt.smoothing_time > 0 ? opt.smoothing_time : rep.v > 0 ? 5 * opt.a / rep.v : 0.05 * t_end;
-  std::size_t next = 0;
-  for (int k = 0; k <= grid; ++k) {
-    const double t = k * rep.dt_grid;
-    while (next < events.size() && break_time[events[next]] <= t) ++next;
-    rep.time.push_back(t);
-    rep.length.push_back(opt.eps * static_cast<double>(next));
-  }
+  for (int k = 0; k <= grid; ++k) rep.time.push_back(k * rep.dt_grid);
+  rep.length = step_function(
+      rep.time, events.size(), [&](std::size_t i) { return break_time[events[i]]; },
+      [&](std::size_t i) { return opt.eps * static_cast<double>(i + 1); }, 0.0);
   rep.smoothing_time = tau;
   SmoothedRate rate = smoothed_rate(rep.time, rep.length, tau, rep.window_t0, rep.window_t1);
   rep.length_rate = std::move(rate.rate);
@@ -316,13 +327,9 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   rep.length_rate_rms = rate.rms;
   // The main-crack tip on the same grid and with the same smoothing: the oscillation of v to set
   // beside that of dL/dt (physics.md section 4: dL/dt oscillates with branching, v much less).
-  std::vector<double> tip_on_grid(rep.time.size(), rep.x_seed_tip);
-  std::size_t reached = 0;
-  double x_now = rep.x_seed_tip;
-  for (std::size_t k = 0; k < rep.time.size(); ++k) {
-    while (reached < rep.tip.size() && rep.tip[reached].t <= rep.time[k]) x_now = rep.tip[reached++].x;
-    tip_on_grid[k] = x_now;
-  }
+  const std::vector<double> tip_on_grid = step_function(
+      rep.time, rep.tip.size(), [&](std::size_t i) { return rep.tip[i].t; }, [&](std::size_t i) { return rep.tip[i].x; },
+      rep.x_seed_tip);
   rep.tip_rate_rms = smoothed_rate(rep.time, tip_on_grid, tau, rep.window_t0, rep.window_t1).rms;
 
   // Main path from the seed tip to the tip; the rest of the broken bonds form the branches.

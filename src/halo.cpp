@@ -57,12 +57,7 @@ std::vector<std::int32_t> memory_rank(const Network& net) {
   const std::size_t n = net.atom_count();
   std::vector<std::int32_t> rank(n);
   std::map<std::int64_t, std::int64_t> difference_count;
-  double length = 0.0;
-  for (std::size_t b = 0; b < net.bond_count(); ++b) {
-    const auto [i, j] = net.bonds[b];
-    ++difference_count[std::abs(static_cast<std::int64_t>(i) - j)];
-    length += norm(net.bond_vector(b));
-  }
+  for (const auto& [i, j] : net.bonds) ++difference_count[std::abs(static_cast<std::int64_t>(i) - j)];
   std::vector<std::int64_t> counts;
   for (const auto& [d, c] : difference_count) counts.push_back(c);
   std::sort(counts.rbegin(), counts.rend());
@@ -71,7 +66,7 @@ std::vector<std::int32_t> memory_rank(const Network& net) {
   std::vector<std::int32_t> order(n);
   std::iota(order.begin(), order.end(), 0);
   if (net.bond_count() > 0 && common < 0.9 * static_cast<double>(net.bond_count())) {
-    const double band = 3.0 * length / static_cast<double>(net.bond_count());
+    const double band = 3.0 * mean_bond_length(net);
     double y0 = INFINITY;
     for (const Vec2& p : net.position) y0 = std::min(y0, p.y);
     auto key = [&](std::int32_t i) {

@@ -20,6 +20,12 @@ Vec2 Box::minimum_image(Vec2 d) const {
   return d;
 }
 
+double mean_bond_length(const Network& net) {
+  double sum = 0.0;
+  for (std::size_t b = 0; b < net.bond_count(); ++b) sum += norm(net.bond_vector(b));
+  return net.bond_count() ? sum / static_cast<double>(net.bond_count()) : 0.0;
+}
+
 Adjacency build_adjacency(const Network& net) {
   const auto n = static_cast<std::int32_t>(net.atom_count());
   Adjacency adj;

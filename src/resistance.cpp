@@ -534,9 +534,7 @@ ResistanceResult ResistanceSolver::solve(std::span<const Segment> cracks) {
 
 double default_grid_spacing(const Network& reference) {
   if (reference.bond_count() == 0) throw InputError("resistance: the sample has no bonds");
-  double sum = 0.0;
-  for (std::size_t b = 0; b < reference.bond_count(); ++b) sum += norm(reference.bond_vector(b));
-  return 0.5 * sum / static_cast<double>(reference.bond_count());
+  return 0.5 * mean_bond_length(reference);
 }
 
 ResistanceHistory resistance_history(MPI_Comm comm, const Network& reference, std::span<const double> break_time,

@@ -60,6 +60,8 @@ struct Adjacency {
 
 Adjacency build_adjacency(const Network& net);
 
+double mean_bond_length(const Network& net);  // minimum-image lengths; 0 without bonds
+
 // Every pair of bonds at an atom, ordered by vertex and then by bond order at the vertex,
 // so the order (and hence every sum over angles) is a pure function of the network.
 std::vector<Angle> derive_angles(const Network& net);
