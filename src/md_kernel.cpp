@@ -172,17 +172,30 @@ struct Offset {
   std::int64_t operator()(std::size_t j) const { return first + static_cast<std::int64_t>(j); }
 };
 
+// Per chunk of atoms, what the bond loop of each slot leaves for the angle loop.
+template <int S>
+struct alignas(64) ChunkBonds {
+  double ex[S][kChunk], ey[S][kChunk];  // unit bond vector
+  double iu[S][kChunk];                 // 1 / |u|
+  double lu[S][kChunk];                 // 1 while the bond is intact
+  double bf[S][kChunk];                 // spring + dashpot force along e on v
+  double pw[S][kChunk];                 // dashpot power
+  double wx[S][kChunk], wy[S][kChunk];  // relative velocity (angle damping only)
+  double sx[kChunk], sy[kChunk];        // self force
+};
+
 // The bonds of slot k of the chunk's m atoms (first atom `first`, entries [e0, e0 + m)): break
-// check, spring + dashpot force on v added to the chunk's self force, dashpot power, and the bond
-// vectors, 1/r, liveness (and relative velocities) for the angle loops. Returns the slots that died.
-template <bool Damped, typename Neighbour>
-std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighbour neighbour,
+// check, spring + dashpot force along the unit bond vector, dashpot power, 1/r and liveness (and
+// relative velocities) for the angle loop. Each quantity goes to the chunk once: the loop is
+// bound by its loads and stores, not by its arithmetic. Returns the slots that died.
+template <int S, bool Damped, typename Neighbour>
+std::int64_t slot_bonds(int k, std::size_t m, std::size_t first, std::size_t e0, Neighbour neighbour,
                         const double* __restrict x, const double* __restrict y, const double* __restrict vx,
                         const double* __restrict vy, const std::int32_t* __restrict image_x,
                         const std::int32_t* __restrict image_y, std::int32_t* __restrict live, const Coefficients& c,
-                        double* __restrict ux, double* __restrict uy, double* __restrict iu, double* __restrict lu,
-                        double* __restrict wx, double* __restrict wy, double* __restrict sx, double* __restrict sy,
-                        double* __restrict power) {
+                        ChunkBonds<S>& __restrict ch) {
+  double *__restrict ex = ch.ex[k], *__restrict ey = ch.ey[k], *__restrict iu = ch.iu[k], *__restrict lu = ch.lu[k],
+         *__restrict bf = ch.bf[k], *__restrict pw = ch.pw[k], *__restrict wx = ch.wx[k], *__restrict wy = ch.wy[k];
   std::int64_t died = 0;
   for (std::size_t j = 0; j < m; ++j) {
     const std::size_t v = first + j, e = e0 + j;
@@ -196,35 +209,33 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
     died += was != now;
     const double inv_r = inverse_sqrt(r2);
     const double r = r2 * inv_r;
+    const double ux = dx * inv_r, uy = dy * inv_r;
     const double dvx = vx[n] - vx[v], dvy = vy[n] - vy[v];
-    const double rdot = (dx * dvx + dy * dvy) * inv_r;
-    const double bf = (c.k_r * (r - c.a0) + c.eta_k * rdot) * inv_r * now;
-    ux[j] = dx;
-    uy[j] = dy;
+    const double rdot = ux * dvx + uy * dvy;
+    ex[j] = ux;
+    ey[j] = uy;
     iu[j] = inv_r;
     lu[j] = now;
+    bf[j] = (c.k_r * (r - c.a0) + c.eta_k * rdot) * now;
+    pw[j] = now * c.eta_k * rdot * rdot;
     if constexpr (Damped) { wx[j] = dvx; wy[j] = dvy; }
-    sx[j] += bf * dx;
-    sy[j] += bf * dy;
-    power[j] += now * c.eta_k * rdot * rdot;
   }
   return died;
 }
 
 // Vertex pass over the local atoms. At every atom v: the break check, spring and dashpot of each
 // bond slot; the angle forces k_theta (c - c0 [+ eta dc/dt]) dc/dr on each of its neighbours
-// (push), summed over the slot pairs in order; the force on v itself (bond forces minus its
-// angles' end forces; owned v only, straight into the force array) and the dashpot power (half of each bond's: its other end counts the other
-// half). Owned atoms and ghosts run through the same code: a ghost's pushes must be bitwise those
-// its owner computes, and a separately compiled variant may contract multiply-adds differently.
-// Returns the slots that died here.
+// (push), summed over the slot pairs in order; the force on v itself (its bond forces in slot
+// order, minus its angles' end forces in pair order; owned v only) and the dashpot power (half of
+// each bond's: its other end counts the other half). Owned atoms and ghosts run through the same
+// code: a ghost's pushes must be bitwise those its owner computes, and a separately compiled
+// variant may contract multiply-adds differently. Returns the slots that died here.
 //
 // The atoms go in chunks that fit the L1 cache: one loop per slot evaluates the bonds of the
-// whole chunk, then one loop per slot pair its angles, reading the bonds back from the chunk
-// and adding the pushes in place.
-// One loop over everything would hold too many values per atom for the vector registers (GCC
-// spilled most of them); short loops keep each in registers. Every atom's sums still run over
-// its slots and then its slot pairs in order, so the result is that of the one-loop form.
+// whole chunk, then one loop evaluates all angles of every atom, reading the bonds back from the
+// chunk and holding the pushes and the self force in registers until each is stored once.
+// Bonds and angles in one loop would hold too many values per atom for the vector registers
+// (GCC spilled most of them).
 template <int S, bool Damped>
 int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
                 const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict nbr,
@@ -233,69 +244,77 @@ int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t 
                 const std::int32_t* __restrict present, const Coefficients c, double* __restrict fx,
                 double* __restrict fy, double* __restrict push_x, double* __restrict push_y,
                 double* __restrict work) {
-  struct alignas(64) Chunk {
-    double ux[S][kChunk], uy[S][kChunk], iu[S][kChunk], lu[S][kChunk], wx[S][kChunk], wy[S][kChunk];
-    double sx[kChunk], sy[kChunk], power[kChunk];
-  } ch;
+  ChunkBonds<S> ch;
   const std::size_t chunks = chunk_count(nl);
   std::int64_t died = 0;
   for (std::size_t chunk = begin / kChunk, first = begin; first < end; ++chunk, first += kChunk) {
     const std::size_t m = std::min(kChunk, end - first);
-    for (std::size_t j = 0; j < m; ++j) ch.sx[j] = ch.sy[j] = ch.power[j] = 0.0;
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
       const std::size_t e0 = k * nl + first;
       const std::int32_t offset = run[k * chunks + chunk];
       auto bonds = [&](auto neighbour) {
-        return slot_bonds<Damped>(m, first, e0, neighbour, x, y, vx, vy, image_x, image_y, live, c, ch.ux[k], ch.uy[k],
-                                  ch.iu[k], ch.lu[k], ch.wx[k], ch.wy[k], ch.sx, ch.sy, ch.power);
+        return slot_bonds<S, Damped>(k, m, first, e0, neighbour, x, y, vx, vy, image_x, image_y, live, c, ch);
       };
       died += offset == kGatheredRun ? bonds(Gathered{nbr + e0}) : bonds(Offset{static_cast<std::int64_t>(first) + offset});
-      for (std::size_t j = 0; j < m; ++j) push_x[e0 + j] = push_y[e0 + j] = 0.0;
     }
-    for (std::size_t j = 0; j < m; ++j) ch.power[j] *= 0.5;
-    int p = 0;
+    const std::int32_t* __restrict chunk_present = present + first;
+    double* __restrict chunk_work = work + first;
+    double *__restrict chunk_push_x = push_x + first, *__restrict chunk_push_y = push_y + first;
+    for (std::size_t j = 0; j < m; ++j) {
+      double px[S], py[S];
+      double sx = 0.0, sy = 0.0, power = 0.0;
 #pragma GCC unroll 4
-    for (int k = 0; k < S; ++k)
+      for (int k = 0; k < S; ++k) {
+        px[k] = py[k] = 0.0;
+        sx += ch.bf[k][j] * ch.ex[k][j];
+        sy += ch.bf[k][j] * ch.ey[k][j];
+        power += ch.pw[k][j];
+      }
+      power *= 0.5;
+      int p = 0;
 #pragma GCC unroll 4
-      for (int l = k + 1; l < S; ++l, ++p) {
-        const std::int32_t* pair_present = present + p * nl + first;
-        double* pkx = push_x + k * nl + first;
-        double* pky = push_y + k * nl + first;
-        double* plx = push_x + l * nl + first;
-        double* ply = push_y + l * nl + first;
-        for (std::size_t j = 0; j < m; ++j) {
-          // 1/|u| and 1/|w| come from the bonds: no divide or sqrt here
-          const double uxk = ch.ux[k][j], uyk = ch.uy[k][j], uxl = ch.ux[l][j], uyl = ch.uy[l][j];
-          const double ik = ch.iu[k][j], il = ch.iu[l][j];
-          const double inv_uw = ik * il;
-          const double cos = (uxk * uxl + uyk * uyl) * inv_uw;
-          const double cu = cos * ik * ik, cw = cos * il * il;
-          const double g1x = inv_uw * uxl - cu * uxk, g1y = inv_uw * uyl - cu * uyk;
-          const double g2x = inv_uw * uxk - cw * uxl, g2y = inv_uw * uyk - cw * uyl;
-          const double alive = pair_present[j] * ch.lu[k][j] * ch.lu[l][j];
+      for (int k = 0; k < S; ++k)
+#pragma GCC unroll 4
+        for (int l = k + 1; l < S; ++l, ++p) {
+          // From the unit bond vectors e_k, e_l and 1/|u_k|, 1/|u_l| of the bond loop: no divide
+          // or sqrt here. dc/du_k = (e_l - c e_k) / |u_k|, and alike for l.
+          const double ekx = ch.ex[k][j], eky = ch.ey[k][j], elx = ch.ex[l][j], ely = ch.ey[l][j];
+          const double cos = ekx * elx + eky * ely;
+          const double tkx = elx - cos * ekx, tky = ely - cos * eky;
+          const double tlx = ekx - cos * elx, tly = eky - cos * ely;
+          const double alive = chunk_present[p * nl + j] * ch.lu[k][j] * ch.lu[l][j];
           double strain = cos - c.c0;
           if constexpr (Damped) {
-            const double cdot = g1x * ch.wx[k][j] + g1y * ch.wy[k][j] + (g2x * ch.wx[l][j] + g2y * ch.wy[l][j]);
+            const double cdot = (tkx * ch.wx[k][j] + tky * ch.wy[k][j]) * ch.iu[k][j] +
+                                (tlx * ch.wx[l][j] + tly * ch.wy[l][j]) * ch.iu[l][j];
             strain += c.eta * cdot;
-            ch.power[j] += alive * c.k_t * c.eta * cdot * cdot;
+            power += alive * c.k_t * c.eta * cdot * cdot;
           }
           const double coef = alive != 0.0 ? -c.k_t * strain : 0.0;
-          const double f1x = coef * g1x, f1y = coef * g1y, f2x = coef * g2x, f2y = coef * g2y;
-          pkx[j] += f1x;
-          pky[j] += f1y;
-          plx[j] += f2x;
-          ply[j] += f2y;
-          ch.sx[j] -= f1x + f2x;
-          ch.sy[j] -= f1y + f2y;
+          const double ck = coef * ch.iu[k][j], cl = coef * ch.iu[l][j];
+          const double f1x = ck * tkx, f1y = ck * tky, f2x = cl * tlx, f2y = cl * tly;
+          px[k] += f1x;
+          py[k] += f1y;
+          px[l] += f2x;
+          py[l] += f2y;
+          sx -= f1x + f2x;
+          sy -= f1y + f2y;
         }
+#pragma GCC unroll 4
+      for (int k = 0; k < S; ++k) {
+        chunk_push_x[k * nl + j] = px[k];
+        chunk_push_y[k * nl + j] = py[k];
       }
+      ch.sx[j] = sx;
+      ch.sy[j] = sy;
+      chunk_work[j] += power;
+    }
     const std::size_t owned_here = first < owned ? std::min(m, owned - first) : 0;
     for (std::size_t j = 0; j < owned_here; ++j) {
       fx[first + j] = ch.sx[j];
       fy[first + j] = ch.sy[j];
     }
-    for (std::size_t j = 0; j < m; ++j) work[first + j] += ch.power[j];
   }
   return static_cast<int>(died);
 }
