@@ -319,18 +319,25 @@ int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t 
   return static_cast<int>(died);
 }
 
-// Adds the pushes of slot row `entry` (one chunk of m owned atoms) to their forces.
-template <typename Entry>
+// Adds to the forces of a chunk of m owned atoms their neighbours' pushes, entry(k, j) for slot k
+// of atom j, in slot order: each force is loaded and stored once.
+template <int S, typename Entry>
 void add_pushes(std::size_t m, Entry entry, const double* __restrict push_x, const double* __restrict push_y,
                 double* __restrict fx, double* __restrict fy) {
   for (std::size_t j = 0; j < m; ++j) {
-    fx[j] += push_x[entry(j)];
-    fy[j] += push_y[entry(j)];
+    double sx = fx[j], sy = fy[j];
+#pragma GCC unroll 4
+    for (int k = 0; k < S; ++k) {
+      sx += push_x[entry(k, j)];
+      sy += push_y[entry(k, j)];
+    }
+    fx[j] = sx;
+    fy[j] = sy;
   }
 }
 
 // Adds to every owned atom's self force (written by the vertex pass) the pushes of its neighbours
-// in its bond-slot order.
+// in its bond-slot order. A chunk whose slots all have constant offsets loads them contiguously.
 template <int S>
 void gather(std::size_t owned, const std::int32_t* __restrict entry, const std::int32_t* __restrict run,
             const double* __restrict push_x, const double* __restrict push_y, double* __restrict fx,
@@ -338,14 +345,19 @@ void gather(std::size_t owned, const std::int32_t* __restrict entry, const std::
   const std::size_t chunks = chunk_count(owned);
   for (std::size_t chunk = 0, first = 0; first < owned; ++chunk, first += kChunk) {
     const std::size_t m = std::min(kChunk, owned - first);
-#pragma GCC unroll 4
+    std::int64_t start[S];
+    bool contiguous = true;
     for (int k = 0; k < S; ++k) {
       const std::int32_t offset = run[k * chunks + chunk];
-      if (offset == kGatheredRun)
-        add_pushes(m, Gathered{entry + k * owned + first}, push_x, push_y, fx + first, fy + first);
-      else
-        add_pushes(m, Offset{static_cast<std::int64_t>(first) + offset}, push_x, push_y, fx + first, fy + first);
+      contiguous &= offset != kGatheredRun;
+      start[k] = static_cast<std::int64_t>(first) + offset;
     }
+    if (contiguous)
+      add_pushes<S>(m, [&](int k, std::size_t j) { return start[k] + static_cast<std::int64_t>(j); }, push_x, push_y,
+                    fx + first, fy + first);
+    else
+      add_pushes<S>(m, [&](int k, std::size_t j) { return static_cast<std::int64_t>(entry[k * owned + first + j]); },
+                    push_x, push_y, fx + first, fy + first);
   }
 }
 
