@@ -14,12 +14,11 @@ constexpr std::size_t pair_index(std::size_t k, std::size_t l, std::size_t slots
   return k * slots - k * (k + 1) / 2 + (l - k - 1);
 }
 
-// The hot loops run over chunks of kChunk atoms: their per-chunk buffers (22 KB for 3 slots) stay
-// in the L1 cache. Shorter chunks find more constant-offset runs but cost more in loop overhead
-// (measured on the 44k honeycomb: 64 and 32 a little slower, 16 half as fast).
+// The hot loops run over chunks of kChunk atoms: their per-chunk buffers (27 KB for 3 slots) stay
+// in the L1 cache. Shorter chunks cost more in loop overhead (measured on the 44k honeycomb: 64
+// and 32 a little slower, 16 half as fast).
 constexpr std::size_t kChunk = 128;
 constexpr std::size_t chunk_count(std::size_t n) { return (n + kChunk - 1) / kChunk; }
-constexpr std::int32_t kGatheredRun = INT32_MIN;
 
 // 1/sqrt(r2) to a few ulp without a double square root and divide, which bound the bond loop's
 // throughput: the single-precision ones (cheap, and twice as wide) seed two Newton steps in
@@ -32,22 +31,41 @@ inline double inverse_sqrt(double r2) {
   return y;
 }
 
-// Per chunk of every row of `index` (rows of `length` entries): the offset d if the chunk's
-// entries are i + d for its atoms i (a run of constant offset: contiguous loads), else kGatheredRun.
-// Lattice-ordered atoms have long such runs; disordered ones fall back to gathers.
-std::vector<std::int32_t> constant_offset_runs(const std::vector<std::int32_t>& index, std::size_t length) {
-  const std::size_t rows = length == 0 ? 0 : index.size() / length, chunks = chunk_count(length);
-  std::vector<std::int32_t> run(rows * chunks, kGatheredRun);
-  for (std::size_t k = 0; k < rows; ++k)
-    for (std::size_t chunk = 0; chunk < chunks; ++chunk) {
-      const std::size_t first = chunk * kChunk, end = std::min(length, first + kChunk);
-      const std::int64_t d = static_cast<std::int64_t>(index[k * length + first]) - static_cast<std::int64_t>(first);
-      bool constant = true;
-      for (std::size_t i = first; i < end && constant; ++i)
-        constant = static_cast<std::int64_t>(index[k * length + i]) - static_cast<std::int64_t>(i) == d;
-      if (constant) run[k * chunks + chunk] = static_cast<std::int32_t>(d);
+// Pieces shorter than this gather: a loop over a few atoms costs more than their gathers.
+constexpr std::size_t kMinPiece = 16;
+
+// The pieces of every chunk of `length` entries where rows [row0, row0 + rows) of `index` (rows of
+// `length` entries) all have constant offsets; the short ones and the rest gather.
+OffsetPieces constant_offset_pieces(const std::vector<std::int32_t>& index, std::size_t length, std::size_t row0,
+                                    std::size_t rows) {
+  OffsetPieces out;
+  auto offset = [&](std::size_t r, std::size_t i) {
+    return static_cast<std::int64_t>(index[(row0 + r) * length + i]) - static_cast<std::int64_t>(i);
+  };
+  for (std::size_t first = 0; first < length; first += kChunk) {
+    out.chunk_start.push_back(static_cast<std::int32_t>(out.pieces.size()));
+    const std::size_t end = std::min(length, first + kChunk);
+    for (std::size_t begin = first, i = first + 1; begin < end; begin = i++) {
+      auto same = [&](std::size_t at) {
+        for (std::size_t r = 0; r < rows; ++r)
+          if (offset(r, at) != offset(r, begin)) return false;
+        return true;
+      };
+      while (i < end && same(i)) ++i;
+      OffsetPieces::Piece piece{static_cast<std::int32_t>(begin - first), static_cast<std::int32_t>(i - first), {}};
+      const bool contiguous = i - begin >= std::min(kMinPiece, end - first);
+      for (std::size_t r = 0; r < 4; ++r)
+        piece.offset[r] = contiguous && r < rows ? static_cast<std::int32_t>(offset(r, begin)) : OffsetPieces::kGathered;
+      const bool extends = out.pieces.size() > static_cast<std::size_t>(out.chunk_start.back()) &&
+                           out.pieces.back().offset[0] == OffsetPieces::kGathered;
+      if (!contiguous && extends)
+        out.pieces.back().end = piece.end;
+      else
+        out.pieces.push_back(piece);
     }
-  return run;
+  }
+  out.chunk_start.push_back(static_cast<std::int32_t>(out.pieces.size()));
+  return out;
 }
 
 }  // namespace
@@ -148,8 +166,8 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
     ++ghost_free;
   }
   ghost_free_end_ = ghost_free / kChunk * kChunk;
-  neighbour_run_ = constant_offset_runs(neighbour_, nl);
-  gather_run_ = constant_offset_runs(gather_entry_, static_cast<std::size_t>(owned));
+  for (std::size_t k = 0; k < slots; ++k) neighbour_pieces_.push_back(constant_offset_pieces(neighbour_, nl, k, 1));
+  gather_pieces_ = constant_offset_pieces(gather_entry_, static_cast<std::size_t>(owned), 0, slots);
 }
 
 namespace {
@@ -184,18 +202,17 @@ struct alignas(64) ChunkBonds {
   double sx[kChunk], sy[kChunk];        // self force
 };
 
-// The bonds of slot k of the chunk's m atoms (first atom `first`, entries [e0, e0 + m)): break
-// check, spring + dashpot force along the unit bond vector, dashpot power, 1/r and liveness (and
+// The bonds of one slot of m atoms from `first` (their slot entries from e0), into the chunk rows
+// from ex etc.: break check, spring + dashpot force along the unit bond vector, dashpot power, 1/r and liveness (and
 // relative velocities) for the angle loop. Each quantity goes to the chunk once: the loop is
 // bound by its loads and stores, not by its arithmetic. Returns the slots that died.
-template <int S, bool Damped, typename Neighbour>
-std::int64_t slot_bonds(int k, std::size_t m, std::size_t first, std::size_t e0, Neighbour neighbour,
+template <bool Damped, typename Neighbour>
+std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighbour neighbour,
                         const double* __restrict x, const double* __restrict y, const double* __restrict vx,
                         const double* __restrict vy, const std::int32_t* __restrict image_x,
                         const std::int32_t* __restrict image_y, std::int32_t* __restrict live, const Coefficients& c,
-                        ChunkBonds<S>& __restrict ch) {
-  double *__restrict ex = ch.ex[k], *__restrict ey = ch.ey[k], *__restrict iu = ch.iu[k], *__restrict lu = ch.lu[k],
-         *__restrict bf = ch.bf[k], *__restrict pw = ch.pw[k], *__restrict wx = ch.wx[k], *__restrict wy = ch.wy[k];
+                        double* __restrict ex, double* __restrict ey, double* __restrict iu, double* __restrict lu,
+                        double* __restrict bf, double* __restrict pw, double* __restrict wx, double* __restrict wy) {
   std::int64_t died = 0;
   for (std::size_t j = 0; j < m; ++j) {
     const std::size_t v = first + j, e = e0 + j;
@@ -239,24 +256,30 @@ std::int64_t slot_bonds(int k, std::size_t m, std::size_t first, std::size_t e0,
 template <int S, bool Damped>
 int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
                 const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict nbr,
-                const std::int32_t* __restrict run, const std::int32_t* __restrict image_x,
+                const OffsetPieces* __restrict pieces, const std::int32_t* __restrict image_x,
                 const std::int32_t* __restrict image_y, std::int32_t* __restrict live,
                 const std::int32_t* __restrict present, const Coefficients c, double* __restrict fx,
                 double* __restrict fy, double* __restrict push_x, double* __restrict push_y,
                 double* __restrict work) {
   ChunkBonds<S> ch;
-  const std::size_t chunks = chunk_count(nl);
   std::int64_t died = 0;
   for (std::size_t chunk = begin / kChunk, first = begin; first < end; ++chunk, first += kChunk) {
     const std::size_t m = std::min(kChunk, end - first);
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
       const std::size_t e0 = k * nl + first;
-      const std::int32_t offset = run[k * chunks + chunk];
-      auto bonds = [&](auto neighbour) {
-        return slot_bonds<S, Damped>(k, m, first, e0, neighbour, x, y, vx, vy, image_x, image_y, live, c, ch);
-      };
-      died += offset == kGatheredRun ? bonds(Gathered{nbr + e0}) : bonds(Offset{static_cast<std::int64_t>(first) + offset});
+      const OffsetPieces& row = pieces[k];
+      for (std::int32_t p = row.chunk_start[chunk]; p < row.chunk_start[chunk + 1]; ++p) {
+        const std::size_t j0 = row.pieces[p].begin;
+        const std::int32_t offset = row.pieces[p].offset[0];
+        auto bonds = [&](auto neighbour) {
+          return slot_bonds<Damped>(row.pieces[p].end - j0, first + j0, e0 + j0, neighbour, x, y, vx, vy, image_x, image_y, live, c,
+                                    ch.ex[k] + j0, ch.ey[k] + j0, ch.iu[k] + j0, ch.lu[k] + j0, ch.bf[k] + j0,
+                                    ch.pw[k] + j0, ch.wx[k] + j0, ch.wy[k] + j0);
+        };
+        died += offset == OffsetPieces::kGathered ? bonds(Gathered{nbr + e0 + j0})
+                                                  : bonds(Offset{static_cast<std::int64_t>(first + j0) + offset});
+      }
     }
     const std::int32_t* __restrict chunk_present = present + first;
     double* __restrict chunk_work = work + first;
@@ -322,9 +345,9 @@ int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t 
 // Adds to the forces of a chunk of m owned atoms their neighbours' pushes, entry(k, j) for slot k
 // of atom j, in slot order: each force is loaded and stored once.
 template <int S, typename Entry>
-void add_pushes(std::size_t m, Entry entry, const double* __restrict push_x, const double* __restrict push_y,
-                double* __restrict fx, double* __restrict fy) {
-  for (std::size_t j = 0; j < m; ++j) {
+void add_pushes(std::size_t j0, std::size_t j1, Entry entry, const double* __restrict push_x,
+                const double* __restrict push_y, double* __restrict fx, double* __restrict fy) {
+  for (std::size_t j = j0; j < j1; ++j) {
     double sx = fx[j], sy = fy[j];
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
@@ -337,27 +360,21 @@ void add_pushes(std::size_t m, Entry entry, const double* __restrict push_x, con
 }
 
 // Adds to every owned atom's self force (written by the vertex pass) the pushes of its neighbours
-// in its bond-slot order. A chunk whose slots all have constant offsets loads them contiguously.
+// in its bond-slot order. Pieces whose slots all have constant offsets load them contiguously.
 template <int S>
-void gather(std::size_t owned, const std::int32_t* __restrict entry, const std::int32_t* __restrict run,
+void gather(std::size_t owned, const std::int32_t* __restrict entry, const OffsetPieces& pieces,
             const double* __restrict push_x, const double* __restrict push_y, double* __restrict fx,
             double* __restrict fy) {
-  const std::size_t chunks = chunk_count(owned);
   for (std::size_t chunk = 0, first = 0; first < owned; ++chunk, first += kChunk) {
-    const std::size_t m = std::min(kChunk, owned - first);
-    std::int64_t start[S];
-    bool contiguous = true;
-    for (int k = 0; k < S; ++k) {
-      const std::int32_t offset = run[k * chunks + chunk];
-      contiguous &= offset != kGatheredRun;
-      start[k] = static_cast<std::int64_t>(first) + offset;
+    for (std::int32_t p = pieces.chunk_start[chunk]; p < pieces.chunk_start[chunk + 1]; ++p) {
+      const OffsetPieces::Piece& piece = pieces.pieces[p];
+      if (piece.offset[0] == OffsetPieces::kGathered)
+        add_pushes<S>(piece.begin, piece.end, [&](int k, std::size_t j) { return static_cast<std::int64_t>(entry[k * owned + first + j]); },
+                      push_x, push_y, fx + first, fy + first);
+      else
+        add_pushes<S>(piece.begin, piece.end, [&](int k, std::size_t j) { return static_cast<std::int64_t>(first + j) + piece.offset[k]; },
+                      push_x, push_y, fx + first, fy + first);
     }
-    if (contiguous)
-      add_pushes<S>(m, [&](int k, std::size_t j) { return start[k] + static_cast<std::int64_t>(j); }, push_x, push_y,
-                    fx + first, fy + first);
-    else
-      add_pushes<S>(m, [&](int k, std::size_t j) { return static_cast<std::int64_t>(entry[k * owned + first + j]); },
-                    push_x, push_y, fx + first, fy + first);
   }
 }
 
@@ -372,14 +389,14 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
   auto run = [&]<int S, bool Damped>() {
     auto pass = [&](std::size_t begin, std::size_t end) {
       return vertex_pass<S, Damped>(begin, end, nl, owned, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(),
-                                    neighbour_.data(), neighbour_run_.data(), image_x_.data(), image_y_.data(),
+                                    neighbour_.data(), neighbour_pieces_.data(), image_x_.data(), image_y_.data(),
                                     live_.data(), present_.data(), c, fx.data(), fy.data(), push_x_.data(),
                                     push_y_.data(), work_.data());
     };
     int died = pass(0, ghost_free_end_);
     if (ghosts_ready) ghosts_ready();
     died += pass(ghost_free_end_, nl);
-    gather<S>(owned, gather_entry_.data(), gather_run_.data(), push_x_.data(),
+    gather<S>(owned, gather_entry_.data(), gather_pieces_, push_x_.data(),
               push_y_.data(), fx.data(), fy.data());
     return died;
   };
@@ -475,7 +492,9 @@ void BondKernel::set_accumulators(double dissipation_sum, double removed) {
 
 std::size_t BondKernel::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
-  return bytes(neighbour_) + bytes(neighbour_run_) + bytes(gather_run_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
+  std::size_t pieces = gather_pieces_.memory_bytes();
+  for (const auto& p : neighbour_pieces_) pieces += p.memory_bytes();
+  return pieces + bytes(neighbour_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
          bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + bytes(broken_) + bytes(bond_counted_) +
          bytes(last_breaks_);
 }

@@ -9,6 +9,7 @@
 // exactly negated separations, so both ends see the same r and break it in the same call. Every
 // sum runs in an order fixed by the global topology and every term depends only on the
 // bitwise-identical positions of its atoms, so forces do not depend on the rank count.
+#include <climits>
 #include <cstdint>
 #include <functional>
 #include <span>
@@ -35,6 +36,21 @@ struct AtomState {
 // Sums over the terms this rank counts: half of every bond at each owned end, angles at owned vertices.
 struct LocalEnergy {
   double bond = 0.0, angle = 0.0;
+};
+
+// The entries of each chunk of atoms, split where their index rows stop being i + offset for atoms
+// i: constant offsets load contiguously, and a lattice has them for whole levels of atoms. A piece
+// spans entries [begin, end) of its chunk; offset[r] is the constant offset of its row r, or all
+// are kGathered and the piece loads through the index.
+struct OffsetPieces {
+  static constexpr std::int32_t kGathered = INT32_MIN;
+  struct Piece {
+    std::int32_t begin, end;
+    std::int32_t offset[4];
+  };
+  std::vector<Piece> pieces;
+  std::vector<std::int32_t> chunk_start;  // chunk c: pieces[chunk_start[c]] .. pieces[chunk_start[c + 1]]
+  std::size_t memory_bytes() const { return pieces.capacity() * sizeof(Piece) + chunk_start.capacity() * sizeof(std::int32_t); }
 };
 
 class BondKernel {
@@ -82,7 +98,7 @@ private:
   // Slot k of local atom v at [k * local_ + v]. A padding slot (degree below slots_, or a ghost's
   // bond beyond the halo) points at v's own image one box length away along x and is dead.
   std::vector<std::int32_t> neighbour_;
-  std::vector<std::int32_t> neighbour_run_;     // per slot and chunk of atoms: constant offset or none
+  std::vector<OffsetPieces> neighbour_pieces_;  // per slot: its row of neighbour_ in pieces
   // Per-slot flags are 32-bit like the neighbour index: with byte flags the vectoriser unrolls the
   // hot loops 8-fold (64 bytes per vector) and spills (measured: 1.2x slower).
   using SlotFlag = std::int32_t;
@@ -93,7 +109,7 @@ private:
   std::vector<SlotFlag> present_;
   std::vector<double> push_x_, push_y_;         // force of v's angles on its slot-k neighbour; a zero at the end
   std::vector<std::int32_t> gather_entry_;      // owned atom i, slot k: its entry in push_ at [k * owned + i]
-  std::vector<std::int32_t> gather_run_;        // per slot and chunk of owned atoms: constant offset or none
+  OffsetPieces gather_pieces_;                  // all slot rows of gather_entry_ together
   std::vector<double> work_;                    // per local atom: dashpot power summed over calls (owned count)
   // per local bond
   std::vector<std::uint8_t> broken_;            // persistent flag, kept in step with live_

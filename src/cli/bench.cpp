@@ -70,6 +70,11 @@ void add_bench(CLI::App& app) {
     double mem = static_cast<double>(dyn.memory_bytes()), mem_total = 0.0;
     MPI_Allreduce(&mem, &mem_total, 1, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
     const double force = dyn.force_seconds() - force0, halo = dyn.halo_seconds() - halo0;
+    // Halo time is mostly waiting for the slowest neighbour: the spread of the force time shows why.
+    double force_min = 0.0, force_max = 0.0, halo_max = 0.0;
+    MPI_Allreduce(&force, &force_min, 1, MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
+    MPI_Allreduce(&force, &force_max, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Allreduce(&halo, &halo_max, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
     std::int64_t ghosts = dyn.domain().ghosts(), ghost_min = 0, ghost_max = 0;
     MPI_Allreduce(&ghosts, &ghost_min, 1, MPI_INT64_T, MPI_MIN, MPI_COMM_WORLD);
     MPI_Allreduce(&ghosts, &ghost_max, 1, MPI_INT64_T, MPI_MAX, MPI_COMM_WORLD);
@@ -77,15 +82,15 @@ void add_bench(CLI::App& app) {
       print_json({{"atoms", net.atom_count()}, {"ranks", ranks}, {"steps", opt->steps}, {"seconds", seconds},
                   {"atom_steps_per_s", rate}, {"atom_steps_per_s_per_rank", rate / ranks},
                   {"cpu_seconds_max", cpu_max}, {"atom_steps_per_cpu_s", cpu_rate},
-                  {"force_seconds_rank0", force}, {"halo_seconds_rank0", halo},
+                  {"force_seconds_min", force_min}, {"force_seconds_max", force_max}, {"halo_seconds_max", halo_max},
                   {"engine_bytes_per_atom", mem_total / net.atom_count()}, {"broken_bonds", o.broken_bonds},
                   {"edge_cut", partition.edge_cut}, {"imbalance", partition.imbalance},
                   {"ghosts_min", ghost_min}, {"ghosts_max", ghost_max}});
     } else {
       say("bench: {} atoms, {} bonds, {} ranks, {} steps of dt {} (eta {}, breaking on)\n", net.atom_count(),
           net.bond_count(), ranks, opt->steps, p.dt, p.kernel.eta);
-      say("  loop {:.3f} s: {:.4g} atom-steps/s ({:.4g} per rank); rank 0: forces {:.3f} s, halo {:.3f} s\n", seconds,
-          rate, rate / ranks, force, halo);
+      say("  loop {:.3f} s: {:.4g} atom-steps/s ({:.4g} per rank); forces {:.3f}..{:.3f} s over ranks, halo up to {:.3f} s\n",
+          seconds, rate, rate / ranks, force_min, force_max, halo_max);
       say("  loop CPU time {:.3f} s (slowest rank): {:.4g} atom-steps per CPU second of the slowest rank\n", cpu_max,
           cpu_rate);
       say("  engine memory {:.0f} bytes/atom; {} bonds broken; edge cut {}, imbalance {:.2f}%, ghost atoms per rank {}..{}\n",
