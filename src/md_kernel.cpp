@@ -246,7 +246,8 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
 // order, minus its angles' end forces in pair order; owned v only) and the dashpot power (half of
 // each bond's: its other end counts the other half). Owned atoms and ghosts run through the same
 // code: a ghost's pushes must be bitwise those its owner computes, and a separately compiled
-// variant may contract multiply-adds differently. Returns the slots that died here.
+// variant may contract multiply-adds differently. Chunks in which slots died are added to
+// dead_chunks.
 //
 // The atoms go in chunks that fit the L1 cache: one loop per slot evaluates the bonds of the
 // whole chunk, then one loop evaluates all angles of every atom, reading the bonds back from the
@@ -254,17 +255,17 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
 // Bonds and angles in one loop would hold too many values per atom for the vector registers
 // (GCC spilled most of them).
 template <int S, bool Damped>
-int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
+void vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
                 const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict nbr,
                 const OffsetPieces* __restrict pieces, const std::int32_t* __restrict image_x,
                 const std::int32_t* __restrict image_y, std::int32_t* __restrict live,
                 const std::int32_t* __restrict present, const Coefficients c, double* __restrict fx,
                 double* __restrict fy, double* __restrict push_x, double* __restrict push_y,
-                double* __restrict work) {
+                double* __restrict work, std::vector<std::int32_t>& dead_chunks) {
   ChunkBonds<S> ch;
-  std::int64_t died = 0;
   for (std::size_t chunk = begin / kChunk, first = begin; first < end; ++chunk, first += kChunk) {
     const std::size_t m = std::min(kChunk, end - first);
+    std::int64_t died = 0;
 #pragma GCC unroll 4
     for (int k = 0; k < S; ++k) {
       const std::size_t e0 = k * nl + first;
@@ -281,6 +282,7 @@ int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t 
                                                   : bonds(Offset{static_cast<std::int64_t>(first + j0) + offset});
       }
     }
+    if (died) dead_chunks.push_back(static_cast<std::int32_t>(chunk));
     const std::int32_t* __restrict chunk_present = present + first;
     double* __restrict chunk_work = work + first;
     double *__restrict chunk_push_x = push_x + first, *__restrict chunk_push_y = push_y + first;
@@ -339,7 +341,6 @@ int vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t 
       fy[first + j] = ch.sy[j];
     }
   }
-  return static_cast<int>(died);
 }
 
 // Adds to the forces of a chunk of m owned atoms their neighbours' pushes, entry(k, j) for slot k
@@ -391,22 +392,21 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
       return vertex_pass<S, Damped>(begin, end, nl, owned, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(),
                                     neighbour_.data(), neighbour_pieces_.data(), image_x_.data(), image_y_.data(),
                                     live_.data(), present_.data(), c, fx.data(), fy.data(), push_x_.data(),
-                                    push_y_.data(), work_.data());
+                                    push_y_.data(), work_.data(), dead_chunks_);
     };
-    int died = pass(0, ghost_free_end_);
+    pass(0, ghost_free_end_);
     if (ghosts_ready) ghosts_ready();
-    died += pass(ghost_free_end_, nl);
+    pass(ghost_free_end_, nl);
     gather<S>(owned, gather_entry_.data(), gather_pieces_, push_x_.data(),
               push_y_.data(), fx.data(), fy.data());
-    return died;
   };
-  int died = 0;
+  dead_chunks_.clear();
   if (slots_ == 3)
-    died = p_.damp_angles ? run.template operator()<3, true>() : run.template operator()<3, false>();
+    p_.damp_angles ? run.template operator()<3, true>() : run.template operator()<3, false>();
   else
-    died = p_.damp_angles ? run.template operator()<4, true>() : run.template operator()<4, false>();
+    p_.damp_angles ? run.template operator()<4, true>() : run.template operator()<4, false>();
   last_breaks_.clear();
-  if (died) record_breaks(s);  // breaks are rare: their bookkeeping may scan everything
+  if (!dead_chunks_.empty()) record_breaks(s);
   return static_cast<int>(last_breaks_.size());
 }
 
@@ -427,24 +427,39 @@ double BondKernel::angle_energy(const AtomState& s, std::size_t k, std::size_t l
 }
 
 void BondKernel::record_breaks(const AtomState& s) {
-  for (std::size_t e = 0; e < live_.size(); ++e) {
-    const std::int32_t b = slot_bond_[e];
-    if (b >= 0 && !live_[e] && broken_[b] == 0) {
-      broken_[b] = 2;  // broken in this call, until the angle energies are booked
-      last_breaks_.push_back(b);
-    }
+  // Only the chunks in which slots died: a running crack breaks bonds every few steps, and a scan
+  // of the whole domain each time made the rank holding the tip up to 1.8x slower than the others.
+  const std::size_t slots = static_cast<std::size_t>(slots_), owned = static_cast<std::size_t>(domain_.owned);
+  auto atoms = [&](std::int32_t chunk) {
+    const std::size_t first = static_cast<std::size_t>(chunk) * kChunk;
+    return std::pair(first, std::min(local_, first + kChunk));
+  };
+  for (const std::int32_t chunk : dead_chunks_) {
+    const auto [first, end] = atoms(chunk);
+    for (std::size_t k = 0; k < slots; ++k)
+      for (std::size_t v = first; v < end; ++v) {
+        const std::size_t e = k * local_ + v;
+        const std::int32_t b = slot_bond_[e];
+        if (b >= 0 && !live_[e] && broken_[b] == 0) {
+          broken_[b] = 2;  // broken in this call, until the angle energies are booked
+          last_breaks_.push_back(b);
+        }
+      }
   }
   std::sort(last_breaks_.begin(), last_breaks_.end());
-  // The angles that die now held energy that leaves the potential: book it (owned vertices).
-  const std::size_t slots = static_cast<std::size_t>(slots_);
-  for (std::size_t v = 0; v < static_cast<std::size_t>(domain_.owned); ++v)
-    for (std::size_t k = 0, p = 0; k < slots; ++k)
-      for (std::size_t l = k + 1; l < slots; ++l, ++p) {
-        if (!present_[p * local_ + v]) continue;
-        const auto f1 = broken_[slot_bond_[k * local_ + v]], f2 = broken_[slot_bond_[l * local_ + v]];
-        if (f1 == 1 || f2 == 1 || (f1 == 0 && f2 == 0)) continue;
-        removed_ += angle_energy(s, k, l, v);
-      }
+  // The angles that die now held energy that leaves the potential: book it (owned vertices, whose
+  // newly broken bonds died in their own chunk).
+  for (const std::int32_t chunk : dead_chunks_) {
+    const auto [first, end] = atoms(chunk);
+    for (std::size_t v = first; v < std::min(end, owned); ++v)
+      for (std::size_t k = 0, p = 0; k < slots; ++k)
+        for (std::size_t l = k + 1; l < slots; ++l, ++p) {
+          if (!present_[p * local_ + v]) continue;
+          const auto f1 = broken_[slot_bond_[k * local_ + v]], f2 = broken_[slot_bond_[l * local_ + v]];
+          if (f1 == 1 || f2 == 1 || (f1 == 0 && f2 == 0)) continue;
+          removed_ += angle_energy(s, k, l, v);
+        }
+  }
   for (auto b : last_breaks_) broken_[b] = 1;
 }
 
@@ -496,7 +511,7 @@ std::size_t BondKernel::memory_bytes() const {
   for (const auto& p : neighbour_pieces_) pieces += p.memory_bytes();
   return pieces + bytes(neighbour_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
          bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + bytes(broken_) + bytes(bond_counted_) +
-         bytes(last_breaks_);
+         bytes(last_breaks_) + bytes(dead_chunks_);
 }
 
 }  // namespace crnfrac

@@ -116,6 +116,7 @@ private:
   std::vector<std::uint8_t> bond_counted_;
   double dissipation_offset_ = 0.0, removed_ = 0.0;
   std::vector<std::int32_t> last_breaks_;
+  std::vector<std::int32_t> dead_chunks_;       // chunks in which slots died in the last compute(), ascending
 };
 
 }  // namespace crnfrac
