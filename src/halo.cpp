@@ -46,14 +46,30 @@ NeededTerms needed_terms(const Network& net, const std::vector<Angle>& angles, c
   return out;
 }
 
-// Position of every atom in the memory order of the local atoms (the same on every rank).
-// Lattice-ordered networks (most bonds join atoms at one of a few index differences, as in a
-// honeycomb strip) keep their index order: its constant neighbour offsets load contiguously. In a
-// CRN the bond switches scatter the neighbours in index (the four commonest differences cover a
-// third of the bonds), so the atoms are sorted into bands three bond lengths high, along x in
-// each band, which keeps a chunk's neighbours in the L1 cache (1.17x on the 44k CRN; the
-// honeycomb runs 1.15x slower in bands: docs/fracture.md, Speed).
-std::vector<std::int32_t> memory_rank(const Network& net) {
+// Where a rank's strip begins along x: after the widest gap between its atoms' x, cyclically in
+// a periodic box (a strip may cross the seam at x = 0), else at its smallest x.
+double strip_start_x(const Network& net, const std::vector<std::int32_t>& atoms) {
+  std::vector<double> x;
+  for (const auto i : atoms) x.push_back(net.position[i].x);
+  if (x.empty()) return 0.0;
+  std::sort(x.begin(), x.end());
+  if (!net.box.periodic[0]) return x.front();
+  double start = x.front(), widest = x.front() + net.box.length.x - x.back();
+  for (std::size_t k = 1; k < x.size(); ++k)
+    if (x[k] - x[k - 1] > widest) widest = x[k] - x[k - 1], start = x[k];
+  return start;
+}
+
+// Position of every atom in the memory order of the local atoms of a strip that starts at x0
+// (a strip across the periodic seam runs from its left end on, not from x = 0). Lattice-ordered
+// networks (most bonds join atoms at one of a few index differences, as in a honeycomb strip)
+// keep their levels, the runs of indices along which x grows, and go along x in each: the
+// neighbour offsets are then constant along a level and load contiguously. In a CRN the bond
+// switches scatter the neighbours in index (the four commonest differences cover a third of the
+// bonds), so the atoms are sorted into bands three bond lengths high, along x in each band, which
+// keeps a chunk's neighbours in the L1 cache (1.17x on the 44k CRN; the honeycomb runs 1.15x
+// slower in bands: docs/fracture.md, Speed).
+std::vector<std::int32_t> memory_rank(const Network& net, double x0) {
   const std::size_t n = net.atom_count();
   std::vector<std::int32_t> rank(n);
   std::map<std::int64_t, std::int64_t> difference_count;
@@ -63,18 +79,25 @@ std::vector<std::int32_t> memory_rank(const Network& net) {
   std::sort(counts.rbegin(), counts.rend());
   const std::int64_t common = std::accumulate(counts.begin(), counts.begin() + std::min<std::size_t>(4, counts.size()),
                                               std::int64_t{0});
-  std::vector<std::int32_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
+  const double lx = net.box.length.x;
+  auto strip_x = [&](std::int32_t i) {
+    const double x = net.position[i].x - x0;
+    return net.box.periodic[0] ? x - lx * std::floor(x / lx) : x;
+  };
+  std::vector<double> group(n, 0.0);  // level (lattice) or band (CRN) of each atom
   if (net.bond_count() > 0 && common < 0.9 * static_cast<double>(net.bond_count())) {
     const double band = 3.0 * mean_bond_length(net);
     double y0 = INFINITY;
     for (const Vec2& p : net.position) y0 = std::min(y0, p.y);
-    auto key = [&](std::int32_t i) {
-      const Vec2& p = net.position[i];
-      return std::tuple(std::floor((p.y - y0) / band), p.x, p.y, i);
-    };
-    std::sort(order.begin(), order.end(), [&](std::int32_t i, std::int32_t j) { return key(i) < key(j); });
+    for (std::size_t i = 0; i < n; ++i) group[i] = std::floor((net.position[i].y - y0) / band);
+  } else {
+    for (std::size_t i = 1; i < n; ++i)  // a new level where x falls back by more than half the box
+      group[i] = group[i - 1] + (net.position[i].x < net.position[i - 1].x - 0.5 * lx ? 1.0 : 0.0);
   }
+  std::vector<std::int32_t> order(n);
+  std::iota(order.begin(), order.end(), 0);
+  auto key = [&](std::int32_t i) { return std::tuple(group[i], strip_x(i), net.position[i].y, i); };
+  std::sort(order.begin(), order.end(), [&](std::int32_t i, std::int32_t j) { return key(i) < key(j); });
   for (std::size_t k = 0; k < n; ++k) rank[order[k]] = static_cast<std::int32_t>(k);
   return rank;
 }
@@ -94,7 +117,8 @@ LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& ang
   d.global_atom.insert(d.global_atom.end(), mine.ghosts.begin(), mine.ghosts.end());
   // Owned atoms bonded to a ghost go last: the force kernel evaluates the others while the halo
   // exchange is in flight.
-  const auto rank_of = memory_rank(net);
+  const auto rank_of =
+      memory_rank(net, strip_start_x(net, std::vector(d.global_atom.begin(), d.global_atom.begin() + d.owned)));
   std::vector<std::uint8_t> bonded_to_ghost(net.atom_count(), 0);
   for (const auto& [i, j] : net.bonds)
     if (owner[i] != owner[j]) bonded_to_ghost[i] = bonded_to_ghost[j] = 1;

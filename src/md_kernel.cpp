@@ -5,6 +5,7 @@
 #include <cmath>
 #include <functional>
 #include <stdexcept>
+#include <tuple>
 
 namespace crnfrac {
 namespace {
@@ -68,6 +69,29 @@ OffsetPieces constant_offset_pieces(const std::vector<std::int32_t>& index, std:
   return out;
 }
 
+// The adjacency of `net` with each atom's bonds sorted by the direction of the bond vector in the
+// reference positions. The slot order fixes the summation order of every atom's force, so it
+// must depend on the global network only; by direction, the atoms of a lattice level all have
+// their neighbours in the same order, also across the periodic seam, so the neighbour offsets
+// stay constant along the level (by bond index, the seam atoms had two slots swapped).
+Adjacency bonds_by_direction(const Network& net) {
+  Adjacency adj = build_adjacency(net);
+  std::vector<std::tuple<double, std::int32_t, std::int32_t>> entries;
+  for (std::size_t g = 0; g < net.atom_count(); ++g) {
+    entries.clear();
+    for (std::int32_t e = adj.offset[g]; e < adj.offset[g + 1]; ++e) {
+      const Vec2 d = net.box.minimum_image(net.position[adj.neighbour[e]] - net.position[g]);
+      entries.emplace_back(std::atan2(d.y, d.x), adj.bond[e], adj.neighbour[e]);
+    }
+    std::sort(entries.begin(), entries.end());
+    for (std::size_t k = 0; k < entries.size(); ++k) {
+      adj.bond[adj.offset[g] + k] = std::get<1>(entries[k]);
+      adj.neighbour[adj.offset[g] + k] = std::get<2>(entries[k]);
+    }
+  }
+  return adj;
+}
+
 }  // namespace
 
 BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angles, const LocalDomain& domain,
@@ -89,9 +113,9 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
     bond_counted_[b] = local_atom[net.bonds[g][0]] < owned;
   }
 
-  // Slots: the bonds of each atom in global adjacency order, padded to the global maximum degree
-  // (every rank pads every atom alike, so even the sign of a zero force is rank-independent).
-  const Adjacency adj = build_adjacency(net);
+  // Slots: the bonds of each atom by direction, padded to the global maximum degree (every rank
+  // pads every atom alike, so even the sign of a zero force is rank-independent).
+  const Adjacency adj = bonds_by_direction(net);
   int max_degree = 0;
   for (std::size_t g = 0; g < net.atom_count(); ++g) max_degree = std::max(max_degree, adj.degree(static_cast<std::int32_t>(g)));
   if (max_degree > 4) throw std::invalid_argument("BondKernel: atoms with more than 4 bonds are not supported");

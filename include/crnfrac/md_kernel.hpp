@@ -1,7 +1,7 @@
 #pragma once
 // The fast force kernel of the fracture engine on one rank's LocalDomain. Positions and
 // velocities are structure-of-arrays; the topology is stored per atom in bond slots (the atom's
-// bonds in global adjacency order, padded to the global maximum degree), slot-major. One vertex
+// bonds by direction, padded to the global maximum degree), slot-major. One vertex
 // pass visits every local atom v: it evaluates v's bonds from the positions (break check,
 // spring + dashpot) and all angles v is the vertex of, writes the force on v itself (owned v)
 // and the force of its angles on each neighbour (its "pushes"); a gather then adds to every owned
