@@ -54,22 +54,27 @@ double max_difference(const std::vector<Vec2>& a, const std::vector<Vec2>& b) {
   return worst;
 }
 
+// In index order the strip's neighbours load contiguously (constant-offset pieces); renumbered at
+// random, every neighbour is gathered. Both must give the reference forces.
 TEST(MdKernel, ForcesMatchReferenceEvaluate) {
-  Network net = honeycomb(14, 24, false);
-  apply_affine_strain(net, 3.0);
-  jiggle(net, 0.3, 11);
-  std::vector<std::uint8_t> broken(net.bond_count(), 0);
-  for (std::size_t b = 0; b < broken.size(); b += 17) broken[b] = 1;  // some bonds already gone
-  KernelParams params;
-  params.model.k_theta = 0.7;
-  params.breaking = false;
-  const auto fast = kernel_forces(net, params, broken);
-  std::vector<Vec2> reference(net.atom_count());
-  evaluate(net, derive_angles(net), params.model, reference, broken);
-  double scale = 0.0;
-  for (auto f : reference) scale = std::max(scale, norm(f));
-  ASSERT_GT(scale, 0.01);
-  EXPECT_LT(max_difference(fast, reference), 1e-13 * scale + 1e-15);
+  for (const bool renumbered : {false, true}) {
+    Network net = honeycomb(14, 24, false);
+    if (renumbered) testing::renumber_atoms(net, 5);
+    apply_affine_strain(net, 3.0);
+    jiggle(net, 0.3, 11);
+    std::vector<std::uint8_t> broken(net.bond_count(), 0);
+    for (std::size_t b = 0; b < broken.size(); b += 17) broken[b] = 1;  // some bonds already gone
+    KernelParams params;
+    params.model.k_theta = 0.7;
+    params.breaking = false;
+    const auto fast = kernel_forces(net, params, broken);
+    std::vector<Vec2> reference(net.atom_count());
+    evaluate(net, derive_angles(net), params.model, reference, broken);
+    double scale = 0.0;
+    for (auto f : reference) scale = std::max(scale, norm(f));
+    ASSERT_GT(scale, 0.01);
+    EXPECT_LT(max_difference(fast, reference), 1e-13 * scale + 1e-15) << (renumbered ? "renumbered" : "index order");
+  }
 }
 
 TEST(MdKernel, StretchedBondBreaksAndTakesItsAngles) {
