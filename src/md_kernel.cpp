@@ -367,21 +367,35 @@ void vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t
   }
 }
 
-// Adds to the forces of a chunk of m owned atoms their neighbours' pushes, entry(k, j) for slot k
-// of atom j, in slot order: each force is loaded and stored once.
+// Adds to the force of owned atom j (of a chunk) its neighbours' pushes, entry(k, j) for slot k, in
+// slot order: the force is loaded and stored once.
+template <int S, typename Entry>
+[[gnu::always_inline]] inline void add_pushes_at(std::size_t j, Entry entry, const double* __restrict push_x,
+                                                 const double* __restrict push_y, double* __restrict fx,
+                                                 double* __restrict fy) {
+  double sx = fx[j], sy = fy[j];
+#pragma GCC unroll 4
+  for (int k = 0; k < S; ++k) {
+    sx += push_x[entry(k, j)];
+    sy += push_y[entry(k, j)];
+  }
+  fx[j] = sx;
+  fy[j] = sy;
+}
+
 template <int S, typename Entry>
 void add_pushes(std::size_t j0, std::size_t j1, Entry entry, const double* __restrict push_x,
                 const double* __restrict push_y, double* __restrict fx, double* __restrict fy) {
-  for (std::size_t j = j0; j < j1; ++j) {
-    double sx = fx[j], sy = fy[j];
-#pragma GCC unroll 4
-    for (int k = 0; k < S; ++k) {
-      sx += push_x[entry(k, j)];
-      sy += push_y[entry(k, j)];
-    }
-    fx[j] = sx;
-    fy[j] = sy;
-  }
+  for (std::size_t j = j0; j < j1; ++j) add_pushes_at<S>(j, entry, push_x, push_y, fx, fy);
+}
+
+// The same for scattered entries, as a scalar loop: vectorised, GCC moves every index through a
+// vector register and back, and the loop runs 1.04x slower on the CRN.
+template <int S, typename Entry>
+__attribute__((optimize("no-tree-vectorize"))) void add_scattered_pushes(
+    std::size_t j0, std::size_t j1, Entry entry, const double* __restrict push_x, const double* __restrict push_y,
+    double* __restrict fx, double* __restrict fy) {
+  for (std::size_t j = j0; j < j1; ++j) add_pushes_at<S>(j, entry, push_x, push_y, fx, fy);
 }
 
 // Adds to every owned atom's self force (written by the vertex pass) the pushes of its neighbours
@@ -394,7 +408,7 @@ void gather(std::size_t owned, const std::int32_t* __restrict entry, const Offse
     for (std::int32_t p = pieces.chunk_start[chunk]; p < pieces.chunk_start[chunk + 1]; ++p) {
       const OffsetPieces::Piece& piece = pieces.pieces[p];
       if (piece.offset[0] == OffsetPieces::kGathered)
-        add_pushes<S>(piece.begin, piece.end, [&](int k, std::size_t j) { return static_cast<std::int64_t>(entry[k * owned + first + j]); },
+        add_scattered_pushes<S>(piece.begin, piece.end, [&](int k, std::size_t j) { return static_cast<std::int64_t>(entry[k * owned + first + j]); },
                       push_x, push_y, fx + first, fy + first);
       else
         add_pushes<S>(piece.begin, piece.end, [&](int k, std::size_t j) { return static_cast<std::int64_t>(first + j) + piece.offset[k]; },
