@@ -202,9 +202,9 @@ struct Coefficients {
   double k_t, c0, eta;           // angles
 };
 
-// Where a chunk's index row is v + offset for every atom v of the chunk, the loop loads
+// Where a piece's index row is v + offset for every atom v of the piece, the bond loop loads
 // contiguously; elsewhere it gathers through the index array. Both give the same values, and the
-// arithmetic is the same code, so a chunk boundary (which differs between ranks) changes nothing.
+// arithmetic is the same code, so a piece boundary (which differs between ranks) changes nothing.
 struct Gathered {
   const std::int32_t* __restrict index;  // of the chunk's first atom
   std::int64_t operator()(std::size_t j) const { return index[j]; }
@@ -227,9 +227,10 @@ struct alignas(64) ChunkBonds {
 };
 
 // The bonds of one slot of m atoms from `first` (their slot entries from e0), into the chunk rows
-// from ex etc.: break check, spring + dashpot force along the unit bond vector, dashpot power, 1/r and liveness (and
-// relative velocities) for the angle loop. Each quantity goes to the chunk once: the loop is
-// bound by its loads and stores, not by its arithmetic. Returns the slots that died.
+// from ex etc.: break check, spring + dashpot force along the unit bond vector, dashpot power,
+// 1/r and liveness (and relative velocities) for the angle loop. Each quantity goes to the chunk
+// once: the loop is bound by its loads and stores, not by its arithmetic. Returns the slots that
+// died.
 template <bool Damped, typename Neighbour>
 std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighbour neighbour,
                         const double* __restrict x, const double* __restrict y, const double* __restrict vx,
@@ -390,7 +391,7 @@ void add_pushes(std::size_t j0, std::size_t j1, Entry entry, const double* __res
 }
 
 // The same for scattered entries, as a scalar loop: vectorised, GCC moves every index through a
-// vector register and back, and the loop runs 1.04x slower on the CRN.
+// vector register and back (the whole CRN step ran 1.04x slower).
 template <int S, typename Entry>
 __attribute__((optimize("no-tree-vectorize"))) void add_scattered_pushes(
     std::size_t j0, std::size_t j1, Entry entry, const double* __restrict push_x, const double* __restrict push_y,
