@@ -231,7 +231,7 @@ struct alignas(64) ChunkBonds {
 // 1/r and liveness (and relative velocities) for the angle loop. Each quantity goes to the chunk
 // once: the loop is bound by its loads and stores, not by its arithmetic. Returns the slots that
 // died.
-template <bool Damped, typename Neighbour>
+template <bool Damped, bool PeriodicY, typename Neighbour>
 std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighbour neighbour,
                         const double* __restrict x, const double* __restrict y, const double* __restrict vx,
                         const double* __restrict vy, const std::int32_t* __restrict image_x,
@@ -242,8 +242,11 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
   for (std::size_t j = 0; j < m; ++j) {
     const std::size_t v = first + j, e = e0 + j;
     const std::int64_t n = neighbour(j);
-    const double dx = x[n] - x[v] + (image_x[e] * c.lx + image_y[e] * c.tilt);
-    const double dy = y[n] - y[v] + image_y[e] * c.ly;
+    // A strip (y not periodic) has no image shifts along y: a load and a conversion less per bond
+    // (1.06x on the CRN, whose bond loop is bound by its loads).
+    const double dx = PeriodicY ? x[n] - x[v] + (image_x[e] * c.lx + image_y[e] * c.tilt)
+                                : x[n] - x[v] + image_x[e] * c.lx;
+    const double dy = PeriodicY ? y[n] - y[v] + image_y[e] * c.ly : y[n] - y[v];
     const double r2 = dx * dx + dy * dy;
     const double was = live[e];
     const double now = r2 > c.eps2 ? 0.0 : was;
@@ -279,7 +282,7 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
 // chunk and holding the pushes and the self force in registers until each is stored once.
 // Bonds and angles in one loop would hold too many values per atom for the vector registers
 // (GCC spilled most of them).
-template <int S, bool Damped>
+template <int S, bool Damped, bool PeriodicY>
 void vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
                 const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict nbr,
                 const OffsetPieces* __restrict pieces, const std::int32_t* __restrict image_x,
@@ -299,7 +302,7 @@ void vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t
         const std::size_t j0 = row.pieces[p].begin;
         const std::int32_t offset = row.pieces[p].offset[0];
         auto bonds = [&](auto neighbour) {
-          return slot_bonds<Damped>(row.pieces[p].end - j0, first + j0, e0 + j0, neighbour, x, y, vx, vy, image_x, image_y, live, c,
+          return slot_bonds<Damped, PeriodicY>(row.pieces[p].end - j0, first + j0, e0 + j0, neighbour, x, y, vx, vy, image_x, image_y, live, c,
                                     ch.ex[k] + j0, ch.ey[k] + j0, ch.iu[k] + j0, ch.lu[k] + j0, ch.bf[k] + j0,
                                     ch.pw[k] + j0, ch.wx[k] + j0, ch.wy[k] + j0);
         };
@@ -426,9 +429,9 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
   const Coefficients c{box_.length.x, box_.length.y, box_.tilt, m.k_r, m.a, p_.eta * m.k_r,
                        p_.breaking ? m.eps() * m.eps() : INFINITY, m.k_theta, m.cos_theta0, p_.eta};
   const std::size_t nl = local_, owned = static_cast<std::size_t>(domain_.owned);
-  auto run = [&]<int S, bool Damped>() {
+  auto run = [&]<int S, bool Damped, bool PeriodicY>() {
     auto pass = [&](std::size_t begin, std::size_t end) {
-      return vertex_pass<S, Damped>(begin, end, nl, owned, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(),
+      return vertex_pass<S, Damped, PeriodicY>(begin, end, nl, owned, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(),
                                     neighbour_.data(), neighbour_pieces_.data(), image_x_.data(), image_y_.data(),
                                     live_.data(), present_.data(), c, fx.data(), fy.data(), push_x_.data(),
                                     push_y_.data(), work_.data(), dead_chunks_);
@@ -439,11 +442,14 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
     gather<S>(owned, gather_entry_.data(), gather_pieces_, push_x_.data(),
               push_y_.data(), fx.data(), fy.data());
   };
+  auto periodic_y = [&]<int S, bool Damped>() {
+    box_.periodic[1] ? run.template operator()<S, Damped, true>() : run.template operator()<S, Damped, false>();
+  };
+  auto damped = [&]<int S>() {
+    p_.damp_angles ? periodic_y.template operator()<S, true>() : periodic_y.template operator()<S, false>();
+  };
   dead_chunks_.clear();
-  if (slots_ == 3)
-    p_.damp_angles ? run.template operator()<3, true>() : run.template operator()<3, false>();
-  else
-    p_.damp_angles ? run.template operator()<4, true>() : run.template operator()<4, false>();
+  slots_ == 3 ? damped.template operator()<3>() : damped.template operator()<4>();
   last_breaks_.clear();
   if (!dead_chunks_.empty()) record_breaks(s);
   return static_cast<int>(last_breaks_.size());

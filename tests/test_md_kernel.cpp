@@ -54,13 +54,15 @@ double max_difference(const std::vector<Vec2>& a, const std::vector<Vec2>& b) {
   return worst;
 }
 
-// In index order the strip's neighbours load contiguously (constant-offset pieces); renumbered at
-// random, every neighbour is gathered. Both must give the reference forces.
+// In index order the neighbours load contiguously (constant-offset pieces); renumbered at random,
+// every neighbour is gathered. A strip and a torus (image shifts along y too) take different
+// kernel variants. All must give the reference forces.
 TEST(MdKernel, ForcesMatchReferenceEvaluate) {
+  for (const bool torus : {false, true})
   for (const bool renumbered : {false, true}) {
-    Network net = honeycomb(14, 24, false);
+    Network net = honeycomb(16, 24, torus);  // (a torus needs a multiple of 4 levels)
     if (renumbered) testing::renumber_atoms(net, 5);
-    apply_affine_strain(net, 3.0);
+    if (!torus) apply_affine_strain(net, 3.0);  // (grip rows; the torus is only jiggled)
     jiggle(net, 0.3, 11);
     std::vector<std::uint8_t> broken(net.bond_count(), 0);
     for (std::size_t b = 0; b < broken.size(); b += 17) broken[b] = 1;  // some bonds already gone
@@ -73,7 +75,8 @@ TEST(MdKernel, ForcesMatchReferenceEvaluate) {
     double scale = 0.0;
     for (auto f : reference) scale = std::max(scale, norm(f));
     ASSERT_GT(scale, 0.01);
-    EXPECT_LT(max_difference(fast, reference), 1e-13 * scale + 1e-15) << (renumbered ? "renumbered" : "index order");
+    EXPECT_LT(max_difference(fast, reference), 1e-13 * scale + 1e-15)
+        << (torus ? "torus, " : "strip, ") << (renumbered ? "renumbered" : "index order");
   }
 }
 
