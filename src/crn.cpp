@@ -20,8 +20,6 @@ namespace crnfrac {
 
 namespace {
 
-double wrap(double x, double length) { return x - length * std::floor(x / length); }
-
 // Sum of the counter-clockwise turns v0 -> v1 -> v2 -> v0 is 2 pi iff the three bonds around
 // an atom are still in counter-clockwise order (4 pi if the atom has flipped).
 bool counter_clockwise(Vec2 v0, Vec2 v1, Vec2 v2) {

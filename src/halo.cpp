@@ -82,7 +82,7 @@ std::vector<std::int32_t> memory_rank(const Network& net, double x0) {
   const double lx = net.box.length.x;
   auto strip_x = [&](std::int32_t i) {
     const double x = net.position[i].x - x0;
-    return net.box.periodic[0] ? x - lx * std::floor(x / lx) : x;
+    return net.box.periodic[0] ? wrap(x, lx) : x;
   };
   std::vector<double> group(n, 0.0);  // level (lattice) or band (CRN) of each atom
   if (net.bond_count() > 0 && common < 0.9 * static_cast<double>(net.bond_count())) {

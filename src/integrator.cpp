@@ -15,8 +15,6 @@ namespace crnfrac {
 
 namespace {
 
-double wrap(double x, double length) { return x - length * std::floor(x / length); }
-
 // Semi-implicit Euler on n atoms. A function of its own, so that the restrict-qualified
 // parameters let GCC vectorise it (local restrict pointers did not).
 void symplectic_euler(std::size_t n, double dt, const double* __restrict dt_over_m, const double* __restrict fx,

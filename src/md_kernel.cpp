@@ -19,7 +19,6 @@ constexpr std::size_t pair_index(std::size_t k, std::size_t l, std::size_t slots
 // in the L1 cache. Shorter chunks cost more in loop overhead (measured on the 44k honeycomb: 64
 // and 32 a little slower, 16 half as fast).
 constexpr std::size_t kChunk = 128;
-constexpr std::size_t chunk_count(std::size_t n) { return (n + kChunk - 1) / kChunk; }
 
 // 1/sqrt(r2) to a few ulp without a double square root and divide, which bound the bond loop's
 // throughput: the single-precision ones (cheap, and twice as wide) seed two Newton steps in
@@ -80,8 +79,9 @@ Adjacency bonds_by_direction(const Network& net) {
   for (std::size_t g = 0; g < net.atom_count(); ++g) {
     entries.clear();
     for (std::int32_t e = adj.offset[g]; e < adj.offset[g + 1]; ++e) {
-      const Vec2 d = net.box.minimum_image(net.position[adj.neighbour[e]] - net.position[g]);
-      entries.emplace_back(std::atan2(d.y, d.x), adj.bond[e], adj.neighbour[e]);
+      const std::int32_t b = adj.bond[e];
+      const Vec2 d = net.bonds[b][0] == static_cast<std::int32_t>(g) ? net.bond_vector(b) : -net.bond_vector(b);
+      entries.emplace_back(std::atan2(d.y, d.x), b, adj.neighbour[e]);
     }
     std::sort(entries.begin(), entries.end());
     for (std::size_t k = 0; k < entries.size(); ++k) {
@@ -206,11 +206,11 @@ struct Coefficients {
 // contiguously; elsewhere it gathers through the index array. Both give the same values, and the
 // arithmetic is the same code, so a piece boundary (which differs between ranks) changes nothing.
 struct Gathered {
-  const std::int32_t* __restrict index;  // of the chunk's first atom
+  const std::int32_t* __restrict index;  // of the piece's first atom
   std::int64_t operator()(std::size_t j) const { return index[j]; }
 };
 struct Offset {
-  std::int64_t first;  // index of the chunk's first atom
+  std::int64_t first;  // neighbour index of the piece's first atom
   std::int64_t operator()(std::size_t j) const { return first + static_cast<std::int64_t>(j); }
 };
 
@@ -473,7 +473,7 @@ double BondKernel::angle_energy(const AtomState& s, std::size_t k, std::size_t l
 
 void BondKernel::record_breaks(const AtomState& s) {
   // Only the chunks in which slots died: a running crack breaks bonds every few steps, and a scan
-  // of the whole domain each time made the rank holding the tip up to 1.8x slower than the others.
+  // of the whole domain reads every slot and angle, of the order of a force evaluation.
   const std::size_t slots = static_cast<std::size_t>(slots_), owned = static_cast<std::size_t>(domain_.owned);
   auto atoms = [&](std::int32_t chunk) {
     const std::size_t first = static_cast<std::size_t>(chunk) * kChunk;

@@ -2,6 +2,7 @@
 // The bonded network: atom positions in a 2D box, bonds as pairs of 0-based atom indices, and
 // the 3-body angles derived from them. Everything else (lattices, CRNs, fracture) builds on it.
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -9,6 +10,9 @@
 #include "crnfrac/vec2.hpp"
 
 namespace crnfrac {
+
+// x moved into [0, length) by whole periods.
+inline double wrap(double x, double length) { return x - length * std::floor(x / length); }
 
 struct Box {
   Vec2 length{0.0, 0.0};
