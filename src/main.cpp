@@ -14,6 +14,7 @@
 #include "crnfrac/version.hpp"
 
 int main(int argc, char** argv) {
+  crnfrac::set_mpi_transport_defaults();
   MPI_Init(&argc, &argv);
   const bool root = crnfrac::is_root();
 

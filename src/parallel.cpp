@@ -1,10 +1,15 @@
 #include "crnfrac/parallel.hpp"
 
+#include <cstdlib>
 #include <vector>
 
 #include "crnfrac/error.hpp"
 
 namespace crnfrac {
+
+void set_mpi_transport_defaults() {
+  setenv("OMPI_MCA_btl_vader_eager_limit", "32768", 0);  // (0: an existing setting wins)
+}
 
 int mpi_rank(MPI_Comm comm) {
   int r = 0;
