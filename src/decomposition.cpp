@@ -65,6 +65,16 @@ std::vector<idx_t> partition_ring(const Network& net, const std::vector<std::int
   return part;
 }
 
+// Atoms per strip, edge cut and imbalance of the owners in `p`.
+void count_strips(const Network& net, StripPartition& p) {
+  p.atoms.assign(p.parts, 0);
+  for (auto o : p.owner) ++p.atoms[o];
+  p.edge_cut = 0;
+  for (const Bond& b : net.bonds) p.edge_cut += p.owner[b[0]] != p.owner[b[1]];
+  const double mean = static_cast<double>(net.atom_count()) / p.parts;
+  p.imbalance = static_cast<double>(*std::max_element(p.atoms.begin(), p.atoms.end())) / mean - 1.0;
+}
+
 }  // namespace
 
 StripPartition partition_strips(const Network& net, int parts, MPI_Comm comm, double tolerance) {
@@ -101,15 +111,42 @@ StripPartition partition_strips(const Network& net, int parts, MPI_Comm comm, do
   raise_if_any(comm, error);
   MPI_Bcast(out.owner.data(), static_cast<int>(n), MPI_INT32_T, 0, comm);
 
-  // Statistics, computed identically on every rank from the broadcast owners.
-  out.atoms.assign(parts, 0);
-  for (auto o : out.owner) ++out.atoms[o];
-  for (const Bond& b : net.bonds) out.edge_cut += out.owner[b[0]] != out.owner[b[1]];
-  const double mean = static_cast<double>(n) / parts;
-  out.imbalance = static_cast<double>(*std::max_element(out.atoms.begin(), out.atoms.end())) / mean - 1.0;
+  count_strips(net, out);  // identically on every rank, from the broadcast owners
   if (out.imbalance > tolerance)
     throw InputError(fmt::format("decomposition: {} strips are out of balance by {:.1f}% (> {:.1f}%): use fewer ranks",
                                  parts, 100 * out.imbalance, 100 * tolerance));
+  return out;
+}
+
+StripPartition shift_strips(const Network& net, const StripPartition& current, std::span<const double> share) {
+  const int parts = current.parts, columns = current.columns;
+  if (parts == 1 || static_cast<int>(share.size()) != parts) return current;
+  const auto col = column_of_atoms(net, columns);
+  std::vector<std::int64_t> atoms(columns, 0);
+  std::vector<std::int32_t> strip(columns, -1);  // of each column (-1: empty)
+  for (std::size_t i = 0; i < col.size(); ++i) ++atoms[col[i]], strip[col[i]] = current.owner[i];
+  // Strip 0 starts at its first column after one of another strip (on the ring of columns).
+  int start = 0, previous = -1;
+  for (int k = 0; k < 2 * columns; ++k) {
+    const int c = k % columns;
+    if (strip[c] < 0) continue;
+    if (strip[c] == 0 && previous > 0) { start = c; break; }
+    previous = strip[c];
+  }
+  // Walk the ring from there; a column goes to the strip whose share of the atoms its middle falls in.
+  std::vector<std::int32_t> new_strip(columns);
+  const double total = static_cast<double>(net.atom_count());
+  double before = 0.0, end = total * share[0];
+  int r = 0;
+  for (int k = 0; k < columns; ++k) {
+    const int c = (start + k) % columns;
+    while (r < parts - 1 && before + 0.5 * static_cast<double>(atoms[c]) > end) end += total * share[++r];
+    new_strip[c] = r;
+    before += static_cast<double>(atoms[c]);
+  }
+  StripPartition out = current;
+  for (std::size_t i = 0; i < col.size(); ++i) out.owner[i] = new_strip[col[i]];
+  count_strips(net, out);
   return out;
 }
 

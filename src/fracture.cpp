@@ -7,6 +7,7 @@
 #include <cmath>
 #include <functional>
 
+#include "crnfrac/balance.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/griffith.hpp"
 #include "crnfrac/parallel.hpp"
@@ -109,6 +110,8 @@ const std::vector<Key>& keys() {
       integer("checkpoint_every", &FractureConfig::checkpoint_every),
       integer("progress_every", &FractureConfig::progress_every),
       integer("resistance_every", &FractureConfig::resistance_every),
+      integer("balance_every", &FractureConfig::balance_every),
+      real("balance_threshold", &FractureConfig::balance_threshold),
       boolean("force_dt", &FractureConfig::force_dt),
   };
   return all;
@@ -148,6 +151,9 @@ void validate(const FractureConfig& c) {
   if (c.progress_every < 0) throw InputError(fmt::format("progress_every: {} must be >= 0 (0: quiet)", c.progress_every));
   if (c.resistance_every < 0)
     throw InputError(fmt::format("resistance_every: {} must be >= 0 (0: no resistance series)", c.resistance_every));
+  if (c.balance_every < 0) throw InputError(fmt::format("balance_every: {} must be >= 0 (0: no load balancing)", c.balance_every));
+  if (!(c.balance_threshold > 0.0))
+    throw InputError(fmt::format("balance_threshold: {} must be > 0 (a fraction of the mean compute time)", c.balance_threshold));
   if (!(c.drive_speed >= 0.0)) throw InputError(fmt::format("drive_speed: {} must be >= 0 (0: no driven start)", c.drive_speed));
   if (!(c.arrest_time >= 0.0)) throw InputError(fmt::format("arrest_time: {} must be >= 0 (0: never stop for arrest)", c.arrest_time));
   if (!(c.drive_length >= 0.0)) throw InputError(fmt::format("drive_length: {} must be >= 0", c.drive_length));
@@ -389,9 +395,10 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   params.kernel.breaking = config.breaking;
   params.dt = config.dt;
   params.tip_origin = tip_origin;
-  Dynamics dyn(start, angles, partition, params, grips, {}, seed, comm);
+  auto dyn = std::make_unique<Dynamics>(start, angles, partition, params, grips, std::span<const Vec2>{}, seed, comm);
+  StripBalancer balancer(start, angles, grips, partition, {config.balance_every, config.balance_threshold}, comm);
   {
-    const std::int64_t mine[2] = {dyn.domain().owned, dyn.domain().ghosts()};
+    const std::int64_t mine[2] = {dyn->domain().owned, dyn->domain().ghosts()};
     std::vector<std::int64_t> all(2 * ranks);
     MPI_Gather(mine, 2, MPI_INT64_T, all.data(), 2, MPI_INT64_T, 0, comm);
     std::string table;
@@ -412,7 +419,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
 
   ObservableSeries series;
   if (restart) {
-    dyn.restore(resume.state);
+    dyn->restore(resume.state);
     series = resume.series;
   }
   Parameters parameters = to_parameters(config);
@@ -430,7 +437,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
 
   PhaseTimes times;
   const double loop_start = MPI_Wtime();
-  const std::int64_t first_step = dyn.step_count();
+  const std::int64_t first_step = dyn->step_count();
   bool stop = false;
   std::int64_t last_observed = series.step.empty() ? -1 : series.step.back(), last_frame = file.last_frame_step();
   // Arrest: no new break for arrest_time, counted from the last observed change (also on restart).
@@ -440,9 +447,9 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   for (std::size_t k = series.size(); k-- > 1;)
     if (series.broken_bonds[k] != series.broken_bonds[k - 1]) { last_break_time = series.time[k]; break; }
   auto record = [&](bool final) {
-    const std::int64_t s = dyn.step_count();
+    const std::int64_t s = dyn->step_count();
     if ((s % config.observe_every == 0 || final) && s != last_observed) {
-      const Observables o = dyn.observe();
+      const Observables o = dyn->observe();
       series.add(o);
       last_observed = s;
       result.final = o;
@@ -454,14 +461,14 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
     }
     const double t0 = MPI_Wtime();  // output time: frames and checkpoints (observing is compute)
     if (((config.snapshot_every > 0 && s % config.snapshot_every == 0) || s == 0 || final) && s != last_frame) {
-      dyn.verify_break_consistency();  // every copy of every bond agrees (cheap next to a frame)
-      file.write_frame(dyn);
+      dyn->verify_break_consistency();  // every copy of every bond agrees (cheap next to a frame)
+      file.write_frame(*dyn);
       last_frame = s;
     }
     if (config.checkpoint_every > 0 && s % config.checkpoint_every == 0 && s > first_step && !final) {
       file.flush();
       Checkpoint c;
-      c.state = dyn.gather_state();
+      c.state = dyn->gather_state();
       c.reference = start.position;
       c.series = series;
       c.frames = file.frames();
@@ -482,7 +489,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
       const double rate = static_cast<double>(net.atom_count()) * static_cast<double>(s - first_step) / elapsed;
       const double eta_s = rate > 0 ? static_cast<double>(net.atom_count()) * static_cast<double>(config.steps - s) / rate : 0;
       fmt::print(stderr, "step {:>9}  t {:>10.2f}  broken {:>7}  tip x {:>9.2f}  {:.3g} atom-steps/s  ETA {:.0f} s\n", s,
-                 dyn.time(), series.broken_bonds.empty() ? 0 : series.broken_bonds.back(),
+                 dyn->time(), series.broken_bonds.empty() ? 0 : series.broken_bonds.back(),
                  series.tip_x.empty() ? 0.0 : series.tip_x.back(), rate, eta_s);
     }
   };
@@ -491,25 +498,26 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   // restart cuts the same ones; bonds already broken are skipped).
   std::size_t next_driven = 0;
   auto drive = [&] {
-    if (config.drive_speed <= 0 || dyn.time() >= config.drive_length / config.drive_speed) return;
-    const double front = crack_length + config.drive_speed * dyn.time();
+    if (config.drive_speed <= 0 || dyn->time() >= config.drive_length / config.drive_speed) return;
+    const double front = crack_length + config.drive_speed * dyn->time();
     std::vector<std::int32_t> now;
     while (next_driven < driven.size() && driven[next_driven].first < front) now.push_back(driven[next_driven++].second);
-    if (!now.empty()) dyn.force_break(now);
+    if (!now.empty()) dyn->force_break(now);
   };
   if (!restart) {
     drive();
     record(config.steps == 0);
   }
-  while (dyn.step_count() < config.steps && !stop) {
-    dyn.step();
+  while (dyn->step_count() < config.steps && !stop) {
+    dyn->step();
+    balancer.after_step(dyn);
     drive();
-    record(dyn.step_count() == config.steps);
+    record(dyn->step_count() == config.steps);
   }
-  if (last_frame != dyn.step_count()) record(true);  // the tip stop: make sure the last frame is written
-  dyn.verify_break_consistency();
+  if (last_frame != dyn->step_count()) record(true);  // the tip stop: make sure the last frame is written
+  dyn->verify_break_consistency();
   const double loop = MPI_Wtime() - loop_start;
-  result.state = dyn.gather_state();
+  result.state = dyn->gather_state();
   BreakHistory history{net, break_times(result.state.break_step, config.dt), seed, config.dt};
   // The crack measurements go into the run file too when the run is measurable (the same on
   // every rank: a pure function of the gathered break times).
@@ -518,7 +526,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
     CrackOptions options;
     options.a = model.a;
     options.eps = model.eps();
-    crack = measure_crack(net, history.break_time, seed, dyn.time(), options);
+    crack = measure_crack(net, history.break_time, seed, dyn->time(), options);
     history.crack = &*crack;
   } catch (const InputError& e) {
     say(fmt::format("no crack measurements in the run file: {}\n", e.what()));
@@ -529,7 +537,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   if (config.resistance_every > 0) {
     const double t0 = MPI_Wtime();
     std::vector<double> at;
-    for (std::int64_t s = 0; s <= dyn.step_count(); s += config.resistance_every) at.push_back(static_cast<double>(s) * config.dt);
+    for (std::int64_t s = 0; s <= dyn->step_count(); s += config.resistance_every) at.push_back(static_cast<double>(s) * config.dt);
     resistance = resistance_history(comm, net, history.break_time, at);
     history.resistance = &*resistance;
     say(fmt::format("resistance of the layer ({} x {} grid): {} samples, {} solves, {:.3g} s; R/R0 at the end {:.4g}\n",
@@ -538,12 +546,18 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   }
   file.finish(series, history);
 
-  result.steps_run = dyn.step_count() - first_step;
+  result.steps_run = dyn->step_count() - first_step;
   result.seconds = loop;
   result.atom_steps_per_s = loop > 0 ? static_cast<double>(net.atom_count()) * result.steps_run / loop : 0.0;
-  times.forces = dyn.force_seconds();
-  times.halo = dyn.halo_seconds();
+  times.forces = dyn->force_seconds();
+  times.halo = dyn->halo_seconds();
   print_timing(times, loop, result.atom_steps_per_s, ranks, comm);
+  if (balancer.moves() > 0) {
+    const auto& atoms = balancer.partition().atoms;
+    say(fmt::format("load balance: the cuts moved {} times ({:.3g} s, in Other); atoms per strip now {}..{}\n",
+                    balancer.moves(), balancer.move_seconds(), *std::min_element(atoms.begin(), atoms.end()),
+                    *std::max_element(atoms.begin(), atoms.end())));
+  }
   if (result.arrested) say(fmt::format("stopped: the crack arrested (no bond broke for {:g})\n", config.arrest_time));
   if (result.tip_reached_end) say(fmt::format("stopped: the crack tip reached x = {:.2f} (limit {:.2f})\n", result.final.tip_x, stop_at));
   return result;

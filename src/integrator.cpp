@@ -280,6 +280,17 @@ void Dynamics::force_break(std::span<const std::int32_t> global_bonds) {
   forces_fresh_ = false;
 }
 
+std::unique_ptr<Dynamics> Dynamics::repartitioned(const Network& net, const std::vector<Angle>& angles,
+                                                  const StripPartition& partition,
+                                                  std::span<const std::uint8_t> frozen) const {
+  const GlobalState state = gather_state();
+  auto moved = std::make_unique<Dynamics>(net, angles, partition, params_, frozen, std::span<const Vec2>{}, state.broken, comm_);
+  moved->restore(state);  // as a restart does, which gives bitwise the uninterrupted run
+  moved->force_seconds_ = force_seconds_;
+  moved->halo_seconds_ = halo_seconds_;
+  return moved;
+}
+
 std::size_t Dynamics::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   return kernel_.memory_bytes() + bytes(state_.x) * 4 + bytes(fx_) + bytes(fy_) + bytes(dt_over_m_) +

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstring>
+#include <memory>
 
 #include "crnfrac/error.hpp"
 #include "crnfrac/integrator.hpp"
@@ -85,6 +86,75 @@ TEST(ParallelEngine, RenumberedAtomsGiveBitwiseTheSameTrajectory) {
   }
   MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);
   EXPECT_TRUE(ok);
+}
+
+// Moving the cuts mid-run (the load balancer's repartitioning, here to fixed uneven shares, twice,
+// while bonds break) does not change the trajectory.
+TEST(ParallelEngine, MovedCutsGiveBitwiseTheSameTrajectory) {
+  const std::int64_t steps = 800;
+  const Network net = strained_strip();
+  const auto angles = derive_angles(net);
+  const auto frozen = grip_mask(net);
+  DynamicsParams p;
+  p.kernel.eta = 1.5;
+  p.kernel.damp_angles = true;
+  p.dt = 0.03;
+  const int ranks = mpi_size();
+  StripPartition partition = partition_strips(net, ranks, MPI_COMM_WORLD);
+  auto dyn = std::make_unique<Dynamics>(net, angles, partition, p, frozen, std::span<const Vec2>{},
+                                        seed_crack(net, 50.0), MPI_COMM_WORLD);
+  for (std::int64_t s = 0; s < steps; ++s) {
+    if (s == 250 || s == 500) {
+      std::vector<double> share(ranks);  // rising along x, then falling
+      for (int r = 0; r < ranks; ++r) share[r] = (s == 250 ? r + 1.0 : ranks - r) / (ranks * (ranks + 1) / 2.0);
+      const StripPartition moved = shift_strips(net, partition, share);
+      if (ranks > 1) {
+        EXPECT_NE(moved.owner, partition.owner);
+      }
+      partition = moved;
+      dyn = dyn->repartitioned(net, angles, partition, frozen);
+    }
+    dyn->step();
+  }
+  dyn->verify_break_consistency();
+  const GlobalState moved = dyn->gather_state();
+  int ok = 1;
+  if (is_root()) {
+    const GlobalState serial = run_strip(MPI_COMM_SELF, steps);
+    EXPECT_TRUE(bitwise_equal(serial.position, moved.position));
+    EXPECT_TRUE(bitwise_equal(serial.velocity, moved.velocity));
+    EXPECT_EQ(serial.break_step, moved.break_step);
+    ok = !::testing::Test::HasFailure();
+  }
+  MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);
+  EXPECT_TRUE(ok);
+}
+
+// The shifted strips hold their shares to within a column, keep their order along x and stay
+// two-neighboured.
+TEST(ParallelEngine, ShiftedStripsHoldTheirShares) {
+  const Network net = testing::honeycomb(20, 96, false);
+  const int p = mpi_size();
+  const auto even = partition_strips(net, p, MPI_COMM_WORLD);
+  std::vector<double> share(p);
+  for (int r = 0; r < p; ++r) share[r] = (r + 1.0) / (p * (p + 1) / 2.0);
+  const auto shifted = shift_strips(net, even, share);
+  // A column of the METIS ring (200 per strip) is narrower than the spacing of the honeycomb's atom
+  // columns along x, so it holds at most one of them: 20 atoms.
+  const double column_atoms = 20.0;
+  for (int r = 0; r < p; ++r)
+    EXPECT_NEAR(static_cast<double>(shifted.atoms[r]), share[r] * net.atom_count(), column_atoms) << "strip " << r;
+  for (const Bond& b : net.bonds) {
+    const int d = (shifted.owner[b[1]] - shifted.owner[b[0]] + p) % p;
+    EXPECT_TRUE(d == 0 || d == 1 || d == p - 1);
+  }
+  // Strip 0 keeps its first column: shrunk (its share is below the even one), it holds only its own atoms.
+  for (std::size_t i = 0; i < net.atom_count(); ++i)
+    if (shifted.owner[i] == 0) {
+      EXPECT_EQ(even.owner[i], 0) << "atom " << i;
+    }
+  const auto back = shift_strips(net, shifted, std::vector<double>(p, 1.0 / p));
+  EXPECT_LE(back.imbalance, 2.0 * column_atoms * p / net.atom_count());
 }
 
 TEST(ParallelEngine, StripsAreBalancedOrderedAndTwoNeighboured) {

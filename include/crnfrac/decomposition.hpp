@@ -5,6 +5,7 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "crnfrac/network.hpp"
@@ -24,5 +25,11 @@ struct StripPartition {
 // same partition). Throws InputError on every rank if the network cannot be cut into `parts`
 // strips balanced within `tolerance` (a fraction of the mean).
 StripPartition partition_strips(const Network& net, int parts, MPI_Comm comm, double tolerance = 0.02);
+
+// The strips of `current` with their cuts moved so that strip r holds about `share[r]` of the
+// atoms (the shares sum to 1), as LAMMPS's balance "shift" moves its cut planes: the strips keep
+// their order along x and strip 0 its first column; a cut moves by whole columns of the METIS ring.
+// A pure function of its arguments, so every rank computes the same partition.
+StripPartition shift_strips(const Network& net, const StripPartition& current, std::span<const double> share);
 
 }  // namespace crnfrac

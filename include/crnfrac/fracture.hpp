@@ -40,6 +40,8 @@ struct FractureConfig {
   std::int64_t checkpoint_every = 10000;  // 0: none
   std::int64_t progress_every = 1000;     // 0: quiet
   std::int64_t resistance_every = 0;      // R(t) of the conducting layer every this many steps; 0: none
+  std::int64_t balance_every = 1000;      // steps between load-balance checks of the strips; 0: never
+  double balance_threshold = 0.05;        // move the cuts when the slowest rank's compute time is this far over the mean
   bool force_dt = false;              // run even if dt exceeds the stability estimate (warn only)
 };
 

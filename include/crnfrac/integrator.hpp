@@ -8,6 +8,7 @@
 #include <mpi.h>
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <string>
 #include <vector>
@@ -66,6 +67,11 @@ public:
   // step (the driven start). Bonds not held here or already broken are ignored. Every rank must
   // pass the same list. The 3-body energy of their angles is not booked in removed_at_breaks.
   void force_break(std::span<const std::int32_t> global_bonds);
+  // Collective: this state distributed over another partition. `net`, `angles` and `frozen` must
+  // be those this Dynamics was built from. The trajectory goes on bitwise as it would have here
+  // (it does not depend on the partition); the phase timers carry over.
+  std::unique_ptr<Dynamics> repartitioned(const Network& net, const std::vector<Angle>& angles,
+                                          const StripPartition& partition, std::span<const std::uint8_t> frozen) const;
 
   std::int64_t step_count() const { return step_; }
   double time() const { return static_cast<double>(step_) * params_.dt; }

@@ -50,6 +50,7 @@ expect_bad "unknown --set key" "unknown key 'stepz'" -- deck.toml --set stepz=5
 expect_bad "malformed --set" "expected key=value" -- deck.toml --set steps
 expect_bad "wrong type" "steps: must be an integer" -- deck.toml --set steps=1.5
 expect_bad "negative dt" "dt: -0.01 must be > 0" -- deck.toml --set dt=-0.01
+expect_bad "negative balance_every" "balance_every: -5 must be >= 0" -- deck.toml --set balance_every=-5
 expect_bad "unstable dt" "exceeds the stability estimate" -- deck.toml --set dt=0.5
 expect_bad "delta and delta_ratio" "exactly one of 'delta'" -- deck.toml --set delta_ratio=2
 expect_bad "delta too large" "stretches the uniformly strained sample" -- deck.toml --set delta=40

@@ -1,0 +1,51 @@
+#include "crnfrac/balance.hpp"
+
+#include <algorithm>
+#include <numeric>
+#include <utility>
+
+#include "crnfrac/parallel.hpp"
+
+namespace crnfrac {
+
+std::vector<double> balanced_shares(std::int64_t owned, double compute_seconds, double threshold,
+                                    double move_seconds, MPI_Comm comm) {
+  const int ranks = mpi_size(comm);
+  std::vector<double> seconds(ranks), speed(ranks);
+  MPI_Allgather(&compute_seconds, 1, MPI_DOUBLE, seconds.data(), 1, MPI_DOUBLE, comm);
+  std::vector<std::int64_t> atoms(ranks);
+  MPI_Allgather(&owned, 1, MPI_INT64_T, atoms.data(), 1, MPI_INT64_T, comm);
+  const double mean = std::accumulate(seconds.begin(), seconds.end(), 0.0) / ranks;
+  const double slowest = *std::max_element(seconds.begin(), seconds.end());
+  if (ranks == 1 || !(mean > 0.0) || slowest < (1.0 + threshold) * mean || slowest - mean < move_seconds) return {};
+  for (int r = 0; r < ranks; ++r) speed[r] = static_cast<double>(atoms[r]) / std::max(seconds[r], 1e-3 * mean);
+  const double total = std::accumulate(speed.begin(), speed.end(), 0.0);
+  std::vector<double> share(ranks);
+  for (int r = 0; r < ranks; ++r) share[r] = std::clamp(speed[r] / total, 0.5 / ranks, 2.0 / ranks);
+  const double clamped = std::accumulate(share.begin(), share.end(), 0.0);
+  for (double& s : share) s /= clamped;
+  return share;
+}
+
+StripBalancer::StripBalancer(const Network& net, const std::vector<Angle>& angles, std::span<const std::uint8_t> frozen,
+                             StripPartition partition, BalanceOptions options, MPI_Comm comm)
+    : net_(net), angles_(angles), frozen_(frozen), partition_(std::move(partition)), options_(options), comm_(comm) {}
+
+bool StripBalancer::after_step(std::unique_ptr<Dynamics>& dyn) {
+  if (options_.every <= 0 || partition_.parts == 1 || dyn->step_count() % options_.every != 0) return false;
+  const double compute = dyn->force_seconds() - compute_at_check_;
+  compute_at_check_ = dyn->force_seconds();
+  const auto share = balanced_shares(dyn->domain().owned, compute, options_.threshold, last_move_seconds_, comm_);
+  if (share.empty()) return false;
+  const double t0 = MPI_Wtime();
+  partition_ = shift_strips(net_, partition_, share);
+  dyn = dyn->repartitioned(net_, angles_, partition_, frozen_);
+  double elapsed = MPI_Wtime() - t0;
+  MPI_Allreduce(MPI_IN_PLACE, &elapsed, 1, MPI_DOUBLE, MPI_MAX, comm_);
+  last_move_seconds_ = elapsed;
+  move_seconds_ += elapsed;
+  ++moves_;
+  return true;
+}
+
+}  // namespace crnfrac
