@@ -4,6 +4,7 @@
 #include <numeric>
 #include <utility>
 
+#include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
 
 namespace crnfrac {
@@ -38,8 +39,14 @@ bool StripBalancer::after_step(std::unique_ptr<Dynamics>& dyn) {
   const auto share = balanced_shares(dyn->domain().owned, compute, options_.threshold, last_move_seconds_, comm_);
   if (share.empty()) return false;
   const double t0 = MPI_Wtime();
-  partition_ = shift_strips(net_, partition_, share);
-  dyn = dyn->repartitioned(net_, angles_, partition_, frozen_);
+  StripPartition shifted = shift_strips(net_, partition_, share);
+  try {
+    dyn = dyn->repartitioned(net_, angles_, shifted, frozen_);
+  } catch (const InputError&) {  // (on every rank) a strip too thin for its ghosts: keep these strips
+    options_.every = 0;          // and stop balancing, the strips are as thin as they can be
+    return false;
+  }
+  partition_ = std::move(shifted);
   double elapsed = MPI_Wtime() - t0;
   MPI_Allreduce(MPI_IN_PLACE, &elapsed, 1, MPI_DOUBLE, MPI_MAX, comm_);
   last_move_seconds_ = elapsed;

@@ -157,6 +157,25 @@ TEST(ParallelEngine, ShiftedStripsHoldTheirShares) {
   EXPECT_LE(back.imbalance, 2.0 * column_atoms * p / net.atom_count());
 }
 
+// A strip shifted too thin for its two-bond ghosts is refused on every rank, and the Dynamics
+// it was to replace runs on.
+TEST(ParallelEngine, TooThinShiftedStripIsRefusedAndTheRunGoesOn) {
+  if (mpi_size() < 4) GTEST_SKIP() << "needs 4 or more ranks (with 3 every strip neighbours both others)";
+  const Network net = strained_strip();
+  const auto angles = derive_angles(net);
+  const auto frozen = grip_mask(net);
+  const int p = mpi_size();
+  const auto even = partition_strips(net, p, MPI_COMM_WORLD);
+  Dynamics dyn(net, angles, even, DynamicsParams{}, frozen, {}, seed_crack(net, 50.0), MPI_COMM_WORLD);
+  std::vector<double> share(p, (1.0 - 0.002) / (p - 1));
+  share[1] = 0.002;  // a few atoms: thinner than two bonds
+  const auto thin = shift_strips(net, even, share);
+  EXPECT_THROW(dyn.repartitioned(net, angles, thin, frozen), InputError);
+  dyn.step();
+  dyn.verify_break_consistency();
+  EXPECT_EQ(dyn.step_count(), 1);
+}
+
 TEST(ParallelEngine, StripsAreBalancedOrderedAndTwoNeighboured) {
   const Network net = testing::honeycomb(20, 48, false);
   const int p = mpi_size();

@@ -24,7 +24,7 @@ struct BalanceOptions {
 // Collective. The atom shares proportional to the ranks' speeds (owned atoms per second of
 // `compute_seconds`), or empty when the slowest rank is within `threshold` of the mean or the
 // saving of moving, the slowest rank's excess over the mean, would not pay `move_seconds`. A
-// share stays within half to twice the even share, so no strip gets thinner than the ghost depth.
+// share stays within half to twice the even share.
 std::vector<double> balanced_shares(std::int64_t owned, double compute_seconds, double threshold,
                                     double move_seconds, MPI_Comm comm);
 
@@ -35,6 +35,8 @@ public:
   StripBalancer(const Network& net, const std::vector<Angle>& angles, std::span<const std::uint8_t> frozen,
                 StripPartition partition, BalanceOptions options, MPI_Comm comm);
   // Collective. On a check step, moves `dyn` to rebalanced strips if that pays; true if it moved.
+  // If a shifted strip would be too thin for its ghosts (two bonds deep), `dyn` stays as it is and
+  // balancing stops.
   bool after_step(std::unique_ptr<Dynamics>& dyn);
 
   const StripPartition& partition() const { return partition_; }
