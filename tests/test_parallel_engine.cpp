@@ -6,6 +6,7 @@
 #include <cstring>
 #include <memory>
 
+#include "crnfrac/balance.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/parallel.hpp"
@@ -155,6 +156,30 @@ TEST(ParallelEngine, ShiftedStripsHoldTheirShares) {
     }
   const auto back = shift_strips(net, shifted, std::vector<double>(p, 1.0 / p));
   EXPECT_LE(back.imbalance, 2.0 * column_atoms * p / net.atom_count());
+}
+
+// The balancer's measure: shares proportional to atoms per compute second, and nothing while the
+// slowest rank is within the threshold or its excess would not pay for a move.
+TEST(ParallelEngine, ImbalanceGivesSharesProportionalToSpeed) {
+  const int p = mpi_size(), r = mpi_rank();
+  const std::int64_t owned = 1000;
+  const double seconds = r == p - 1 ? 2.0 : 1.0;  // the last rank runs at half speed
+  const auto even = measure_imbalance(owned, 1.0, 0.05, 0.0, MPI_COMM_WORLD);
+  EXPECT_FALSE(even.has_value());
+  const auto slow = measure_imbalance(owned, seconds, 0.05, 0.0, MPI_COMM_WORLD);
+  if (p == 1) {
+    EXPECT_FALSE(slow.has_value());
+    return;
+  }
+  ASSERT_TRUE(slow.has_value());
+  EXPECT_EQ(slow->slowest, p - 1);
+  const double total = (p - 1) * 1.0 + 0.5;  // speeds in atoms per second, over 1000
+  for (int q = 0; q < p; ++q) EXPECT_NEAR(slow->share[q], (q == p - 1 ? 0.5 : 1.0) / total, 1e-12) << "rank " << q;
+  // The slowest rank's excess over the mean is (1 - 1/p) s: a move costing more does not pay.
+  const double excess = 1.0 - 1.0 / p;
+  EXPECT_FALSE(measure_imbalance(owned, seconds, 0.05, excess + 1e-9, MPI_COMM_WORLD).has_value());
+  EXPECT_TRUE(measure_imbalance(owned, seconds, 0.05, excess - 1e-9, MPI_COMM_WORLD).has_value());
+  EXPECT_FALSE(measure_imbalance(owned, seconds, 1.1, 0.0, MPI_COMM_WORLD).has_value());  // within the threshold
 }
 
 // A strip shifted too thin for its two-bond ghosts is refused on every rank, and the Dynamics

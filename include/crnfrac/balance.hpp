@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -21,14 +22,21 @@ struct BalanceOptions {
   double threshold = 0.05;  // move when the slowest rank's compute time exceeds the mean by this fraction
 };
 
+struct Imbalance {
+  std::vector<double> share;  // of the atoms per strip, proportional to its rank's speed
+  int slowest = 0;            // the rank with the longest compute time
+};
+
 // Collective. The atom shares proportional to the ranks' speeds (owned atoms per second of
-// `compute_seconds`), or empty when the slowest rank is within `threshold` of the mean or the
+// `compute_seconds`), or nothing when the slowest rank is within `threshold` of the mean or the
 // saving of moving, the slowest rank's excess over the mean, would not pay `move_seconds`. A
 // share stays within half to twice the even share.
-std::vector<double> balanced_shares(std::int64_t owned, double compute_seconds, double threshold,
-                                    double move_seconds, MPI_Comm comm);
+std::optional<Imbalance> measure_imbalance(std::int64_t owned, double compute_seconds, double threshold,
+                                           double move_seconds, MPI_Comm comm);
 
-// Keeps a run balanced: call after_step() after every step. The reference network, angles and
+// Keeps a run balanced: call after_step() after every step. The cuts move only when the same rank
+// was the slowest, out of balance, at two checks in a row: a speed difference that lasts, not one
+// interval's noise. The reference network, angles and
 // frozen atoms are the Dynamics' own (held by reference: they must outlive the balancer).
 class StripBalancer {
 public:
@@ -51,6 +59,7 @@ private:
   BalanceOptions options_;
   MPI_Comm comm_;
   double compute_at_check_ = 0.0;  // the Dynamics' compute time at the last check
+  int slowest_before_ = -1;        // the slowest rank at the last check if it was out of balance
   double last_move_seconds_ = 0.0, move_seconds_ = 0.0;
   int moves_ = 0;
 };
