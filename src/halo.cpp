@@ -126,7 +126,16 @@ LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& ang
     return std::pair(bonded_to_ghost[i], rank_of[i]) < std::pair(bonded_to_ghost[j], rank_of[j]);
   };
   std::sort(d.global_atom.begin(), d.global_atom.begin() + d.owned, in_memory_order);
-  std::sort(d.global_atom.begin() + d.owned, d.global_atom.end(), in_memory_order);
+  // Ghosts bonded to an owned atom go first: only their angles act on owned atoms, so the force
+  // kernel's vertex pass stops after them.
+  std::vector<std::uint8_t> near(net.atom_count(), 0);
+  for (const auto& [i, j] : net.bonds)
+    if ((owner[i] == d.rank) != (owner[j] == d.rank)) near[i] = near[j] = 1;
+  std::sort(d.global_atom.begin() + d.owned, d.global_atom.end(), [&](std::int32_t i, std::int32_t j) {
+    return std::pair(!near[i], rank_of[i]) < std::pair(!near[j], rank_of[j]);
+  });
+  d.near_ghosts = static_cast<std::int32_t>(std::count_if(d.global_atom.begin() + d.owned, d.global_atom.end(),
+                                                           [&](std::int32_t g) { return near[g] != 0; }));
   d.global_bond = mine.bonds;
 
   std::set<int> ghost_owners;

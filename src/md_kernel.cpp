@@ -438,7 +438,7 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
     };
     pass(0, ghost_free_end_);
     if (ghosts_ready) ghosts_ready();
-    pass(ghost_free_end_, nl);
+    pass(ghost_free_end_, owned + static_cast<std::size_t>(domain_.near_ghosts));  // (the far ghosts' angles act on ghosts only)
     gather<S>(owned, gather_entry_.data(), gather_pieces_, push_x_.data(),
               push_y_.data(), fx.data(), fy.data());
   };

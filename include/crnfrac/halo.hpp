@@ -16,8 +16,9 @@ struct LocalDomain {
   int rank = 0;
   int ranks = 1;
   std::int32_t owned = 0;                  // local atoms [0, owned) are owned, the rest are ghosts
+  std::int32_t near_ghosts = 0;            // ghosts [owned, owned + near_ghosts) are bonded to an owned atom
   // Global index of every local atom: owned atoms bonded only to owned atoms, owned atoms bonded
-  // to a ghost, ghosts; each part in memory order (halo.cpp).
+  // to a ghost, ghosts bonded to an owned atom, the other ghosts; each part in memory order (halo.cpp).
   std::vector<std::int32_t> global_atom;
   std::vector<std::int32_t> global_bond;   // ascending global indices of the bonds held here
   struct Neighbour {
