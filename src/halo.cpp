@@ -60,18 +60,17 @@ double strip_start_x(const Network& net, const std::vector<std::int32_t>& atoms)
   return start;
 }
 
-// Position of every atom in the memory order of the local atoms of a strip that starts at x0
-// (a strip across the periodic seam runs from its left end on, not from x = 0). Lattice-ordered
-// networks (most bonds join atoms at one of a few index differences, as in a honeycomb strip)
-// keep their levels, the runs of indices along which x grows, and go along x in each: the
-// neighbour offsets are then constant along a level and load contiguously. In a CRN the bond
-// switches scatter the neighbours in index (the four commonest differences cover a third of the
-// bonds), so the atoms are sorted into bands three bond lengths high, along x in each band, which
-// keeps a chunk's neighbours in the L1 cache (1.17x on the 44k CRN; the honeycomb runs 1.15x
-// slower in bands: docs/fracture.md, Speed).
-std::vector<std::int32_t> memory_rank(const Network& net, double x0) {
+// The group of every atom in the memory order of the local atoms, which go group by group and
+// along x in each from their strip's left end (a strip across the periodic seam runs from its
+// left end on, not from x = 0). Lattice-ordered networks (most bonds join atoms at one of a few
+// index differences, as in a honeycomb strip) keep their levels, the runs of indices along which
+// x grows: the neighbour offsets are then constant along a level and load contiguously. In a CRN
+// the bond switches scatter the neighbours in index (the four commonest differences cover a third
+// of the bonds), so the groups are bands three bond lengths high, which keeps a chunk's
+// neighbours in the L1 cache (1.17x on the 44k CRN; the honeycomb runs 1.15x slower in bands:
+// docs/fracture.md, Speed).
+std::vector<double> memory_groups(const Network& net) {
   const std::size_t n = net.atom_count();
-  std::vector<std::int32_t> rank(n);
   std::map<std::int64_t, std::int64_t> difference_count;
   for (const auto& [i, j] : net.bonds) ++difference_count[std::abs(static_cast<std::int64_t>(i) - j)];
   std::vector<std::int64_t> counts;
@@ -79,12 +78,7 @@ std::vector<std::int32_t> memory_rank(const Network& net, double x0) {
   std::sort(counts.rbegin(), counts.rend());
   const std::int64_t common = std::accumulate(counts.begin(), counts.begin() + std::min<std::size_t>(4, counts.size()),
                                               std::int64_t{0});
-  const double lx = net.box.length.x;
-  auto strip_x = [&](std::int32_t i) {
-    const double x = net.position[i].x - x0;
-    return net.box.periodic[0] ? wrap(x, lx) : x;
-  };
-  std::vector<double> group(n, 0.0);  // level (lattice) or band (CRN) of each atom
+  std::vector<double> group(n, 0.0);
   if (net.bond_count() > 0 && common < 0.9 * static_cast<double>(net.bond_count())) {
     const double band = 3.0 * mean_bond_length(net);
     double y0 = INFINITY;
@@ -92,14 +86,9 @@ std::vector<std::int32_t> memory_rank(const Network& net, double x0) {
     for (std::size_t i = 0; i < n; ++i) group[i] = std::floor((net.position[i].y - y0) / band);
   } else {
     for (std::size_t i = 1; i < n; ++i)  // a new level where x falls back by more than half the box
-      group[i] = group[i - 1] + (net.position[i].x < net.position[i - 1].x - 0.5 * lx ? 1.0 : 0.0);
+      group[i] = group[i - 1] + (net.position[i].x < net.position[i - 1].x - 0.5 * net.box.length.x ? 1.0 : 0.0);
   }
-  std::vector<std::int32_t> order(n);
-  std::iota(order.begin(), order.end(), 0);
-  auto key = [&](std::int32_t i) { return std::tuple(group[i], strip_x(i), net.position[i].y, i); };
-  std::sort(order.begin(), order.end(), [&](std::int32_t i, std::int32_t j) { return key(i) < key(j); });
-  for (std::size_t k = 0; k < n; ++k) rank[order[k]] = static_cast<std::int32_t>(k);
-  return rank;
+  return group;
 }
 
 }  // namespace
@@ -115,27 +104,25 @@ LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& ang
     if (owner[i] == d.rank) d.global_atom.push_back(static_cast<std::int32_t>(i));
   d.owned = static_cast<std::int32_t>(d.global_atom.size());
   d.global_atom.insert(d.global_atom.end(), mine.ghosts.begin(), mine.ghosts.end());
-  // Owned atoms bonded to a ghost go last: the force kernel evaluates the others while the halo
-  // exchange is in flight.
-  const auto rank_of =
-      memory_rank(net, strip_start_x(net, std::vector(d.global_atom.begin(), d.global_atom.begin() + d.owned)));
-  std::vector<std::uint8_t> bonded_to_ghost(net.atom_count(), 0);
-  for (const auto& [i, j] : net.bonds)
-    if (owner[i] != owner[j]) bonded_to_ghost[i] = bonded_to_ghost[j] = 1;
-  auto in_memory_order = [&](std::int32_t i, std::int32_t j) {
-    return std::pair(bonded_to_ghost[i], rank_of[i]) < std::pair(bonded_to_ghost[j], rank_of[j]);
+  // Memory order (memory_groups), with the atoms bonded across the strip's edges apart: owned
+  // atoms bonded to a ghost go last, so the force kernel evaluates the others while the halo
+  // exchange is in flight; ghosts bonded to an owned atom go first, because only their angles act
+  // on owned atoms and the kernel's vertex pass stops after them.
+  const auto group = memory_groups(net);
+  const double x0 = strip_start_x(net, std::vector(d.global_atom.begin(), d.global_atom.begin() + d.owned));
+  auto key = [&](std::int32_t i) {
+    const double x = net.position[i].x - x0;
+    return std::tuple(group[i], net.box.periodic[0] ? wrap(x, net.box.length.x) : x, net.position[i].y, i);
   };
-  std::sort(d.global_atom.begin(), d.global_atom.begin() + d.owned, in_memory_order);
-  // Ghosts bonded to an owned atom go first: only their angles act on owned atoms, so the force
-  // kernel's vertex pass stops after them.
-  std::vector<std::uint8_t> near(net.atom_count(), 0);
+  std::vector<std::uint8_t> crosses(net.atom_count(), 0);
   for (const auto& [i, j] : net.bonds)
-    if ((owner[i] == d.rank) != (owner[j] == d.rank)) near[i] = near[j] = 1;
-  std::sort(d.global_atom.begin() + d.owned, d.global_atom.end(), [&](std::int32_t i, std::int32_t j) {
-    return std::pair(!near[i], rank_of[i]) < std::pair(!near[j], rank_of[j]);
-  });
+    if ((owner[i] == d.rank) != (owner[j] == d.rank)) crosses[i] = crosses[j] = 1;
+  std::sort(d.global_atom.begin(), d.global_atom.begin() + d.owned,
+            [&](std::int32_t i, std::int32_t j) { return std::pair(crosses[i], key(i)) < std::pair(crosses[j], key(j)); });
+  std::sort(d.global_atom.begin() + d.owned, d.global_atom.end(),
+            [&](std::int32_t i, std::int32_t j) { return std::pair(!crosses[i], key(i)) < std::pair(!crosses[j], key(j)); });
   d.near_ghosts = static_cast<std::int32_t>(std::count_if(d.global_atom.begin() + d.owned, d.global_atom.end(),
-                                                           [&](std::int32_t g) { return near[g] != 0; }));
+                                                           [&](std::int32_t g) { return crosses[g] != 0; }));
   d.global_bond = mine.bonds;
 
   std::set<int> ghost_owners;
