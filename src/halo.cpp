@@ -8,6 +8,7 @@
 #include <numeric>
 #include <optional>
 #include <set>
+#include <stdexcept>
 #include <string>
 #include <tuple>
 #include <utility>
@@ -93,11 +94,11 @@ std::vector<double> memory_groups(const Network& net) {
 
 }  // namespace
 
-LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
-                               MPI_Comm comm) {
+LocalDomain build_strip_domain(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
+                               int strip) {
   LocalDomain d;
-  d.rank = mpi_rank(comm);
-  d.ranks = mpi_size(comm);
+  d.rank = strip;
+  d.ranks = partition.parts;
   const auto& owner = partition.owner;
   const NeededTerms mine = needed_terms(net, angles, owner, d.rank);
   for (std::size_t i = 0; i < net.atom_count(); ++i)
@@ -132,13 +133,11 @@ LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& ang
     allowed.insert((d.rank + 1) % d.ranks);
     allowed.insert((d.rank + d.ranks - 1) % d.ranks);
   }
-  std::optional<std::string> error;
   for (int q : ghost_owners)
     if (!allowed.count(q))
-      error = fmt::format("decomposition: with {} ranks strip {} needs ghost atoms from strip {}, which is not its "
-                          "neighbour: the strips are narrower than the two-bond ghost depth; use fewer ranks",
-                          d.ranks, d.rank, q);
-  raise_if_any(comm, error);
+      throw InputError(fmt::format("decomposition: with {} ranks strip {} needs ghost atoms from strip {}, which is "
+                                   "not its neighbour: the strips are narrower than the two-bond ghost depth; use fewer ranks",
+                                   d.ranks, d.rank, q));
 
   // Local index of every global atom held here (-1 elsewhere), to express the lists locally.
   std::vector<std::int32_t> local(net.atom_count(), -1);
@@ -154,6 +153,21 @@ LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& ang
       if (owner[g] == d.rank) nb.send.push_back(local[g]);
     d.neighbours.push_back(std::move(nb));
   }
+  return d;
+}
+
+LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
+                               MPI_Comm comm) {
+  if (partition.parts != mpi_size(comm))
+    throw std::invalid_argument("build_local_domain: the partition has another number of strips than the communicator ranks");
+  LocalDomain d;
+  std::optional<std::string> error;
+  try {
+    d = build_strip_domain(net, angles, partition, mpi_rank(comm));
+  } catch (const InputError& e) {
+    error = e.what();
+  }
+  raise_if_any(comm, error);
   return d;
 }
 

@@ -228,6 +228,32 @@ TEST(ParallelEngine, StripsAreBalancedOrderedAndTwoNeighboured) {
   }
 }
 
+TEST(ParallelEngine, EveryRankBuildsTheDomainOfItsStripAlone) {
+  // build_strip_domain is a pure function (bench --strip times one strip on one core): it gives
+  // every rank's domain exactly, and the strips' owned atoms cover the network once.
+  const Network net = testing::honeycomb(24, 96, false);
+  const auto angles = derive_angles(net);
+  const auto part = partition_strips(net, mpi_size(), MPI_COMM_WORLD);
+  const LocalDomain mine = build_local_domain(net, angles, part, MPI_COMM_WORLD);
+  std::vector<int> owners(net.atom_count(), 0);
+  for (int r = 0; r < mpi_size(); ++r) {
+    const LocalDomain strip = build_strip_domain(net, angles, part, r);
+    for (std::int32_t k = 0; k < strip.owned; ++k) ++owners[strip.global_atom[k]];
+    if (r != mpi_rank()) continue;
+    EXPECT_EQ(strip.owned, mine.owned);
+    EXPECT_EQ(strip.near_ghosts, mine.near_ghosts);
+    EXPECT_EQ(strip.global_atom, mine.global_atom);
+    EXPECT_EQ(strip.global_bond, mine.global_bond);
+    ASSERT_EQ(strip.neighbours.size(), mine.neighbours.size());
+    for (std::size_t q = 0; q < strip.neighbours.size(); ++q) {
+      EXPECT_EQ(strip.neighbours[q].rank, mine.neighbours[q].rank);
+      EXPECT_EQ(strip.neighbours[q].send, mine.neighbours[q].send);
+      EXPECT_EQ(strip.neighbours[q].recv, mine.neighbours[q].recv);
+    }
+  }
+  EXPECT_EQ(std::count(owners.begin(), owners.end(), 1), static_cast<std::ptrdiff_t>(net.atom_count()));
+}
+
 TEST(ParallelEngine, FreeEndAtomLeftOfZeroDoesNotPutTheTipAtTheRightEnd) {
   // A relaxed seeded strip with free ends can have its left-end atoms at x slightly below 0 (the
   // crack flanks bulge out); the tip is the seed's, not a wrapped image near L_x.

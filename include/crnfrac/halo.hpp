@@ -31,8 +31,13 @@ struct LocalDomain {
   std::int32_t ghosts() const { return static_cast<std::int32_t>(global_atom.size()) - owned; }
 };
 
-// Collective. Throws InputError on every rank if some rank would need ghosts from a strip other
-// than its two neighbours (the strips are then narrower than the two-bond ghost depth).
+// What strip `strip` of `partition` holds; a pure function of its arguments. Throws InputError if
+// the strip would need ghosts from a strip other than its two neighbours (the strips are then
+// narrower than the two-bond ghost depth).
+LocalDomain build_strip_domain(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
+                               int strip);
+// Collective: this rank's strip of a partition into as many strips as `comm` has ranks, the
+// InputError of any rank thrown on every rank.
 LocalDomain build_local_domain(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
                                MPI_Comm comm);
 
