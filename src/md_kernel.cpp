@@ -550,6 +550,13 @@ void BondKernel::set_accumulators(double dissipation_sum, double removed) {
   removed_ = removed;
 }
 
+double BondKernel::gathered_share() const {
+  std::size_t gathered = 0;
+  for (const auto& row : neighbour_pieces_)
+    for (const auto& piece : row.pieces) gathered += piece.offset[0] == OffsetPieces::kGathered ? piece.end - piece.begin : 0;
+  return static_cast<double>(gathered) / static_cast<double>(neighbour_.size());
+}
+
 std::size_t BondKernel::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   std::size_t pieces = gather_pieces_.memory_bytes();

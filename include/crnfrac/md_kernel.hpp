@@ -81,6 +81,8 @@ public:
   // Bonds that broke in the last compute() (local bond indices).
   const std::vector<std::int32_t>& last_breaks() const { return last_breaks_; }
   std::size_t memory_bytes() const;
+  // Share of the bond-slot entries whose neighbours load through the index, not in constant-offset runs.
+  double gathered_share() const;
 
 private:
   void record_breaks(const AtomState& s);

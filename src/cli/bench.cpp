@@ -1,11 +1,18 @@
 // crnfrac bench: the fracture engine's MD loop (breaking and Kelvin viscosity on) on a honeycomb
-// strip or a sample file, timed without setup; prints atom-steps/s in total and per rank.
+// strip or a sample file, timed without setup; prints atom-steps/s in total and per rank. With
+// --strip R/P, the force kernel alone on one strip's layout against the whole network's.
 #include <algorithm>
+#include <cmath>
 #include <ctime>
+#include <memory>
+#include <span>
+#include <vector>
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
 #include "crnfrac/balance.hpp"
+#include "crnfrac/error.hpp"
+#include "crnfrac/halo.hpp"
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/lattice.hpp"
 #include "crnfrac/sample_io.hpp"
@@ -17,6 +24,67 @@ double cpu_seconds() {
   timespec t{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+// One strip's force kernel with the state it evaluates (the kernel refers to its domain, which
+// therefore stays in place).
+struct KernelTiming {
+  std::unique_ptr<LocalDomain> domain;
+  AtomState state;
+  std::unique_ptr<BondKernel> kernel;
+  std::vector<double> fx, fy;
+  double best = INFINITY;  // seconds per owned atom per evaluation, fastest round
+};
+
+KernelTiming kernel_of_strip(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition, int strip,
+                          const KernelParams& params, std::span<const std::uint8_t> broken) {
+  KernelTiming t;
+  t.domain = std::make_unique<LocalDomain>(build_strip_domain(net, angles, partition, strip));
+  t.state.resize(t.domain->global_atom.size());
+  for (std::size_t k = 0; k < t.domain->global_atom.size(); ++k) {
+    t.state.x[k] = net.position[t.domain->global_atom[k]].x;
+    t.state.y[k] = net.position[t.domain->global_atom[k]].y;
+  }
+  t.kernel = std::make_unique<BondKernel>(net, angles, *t.domain, params, broken);
+  t.fx.resize(t.domain->owned);
+  t.fy.resize(t.domain->owned);
+  return t;
+}
+
+// --strip R/P: the force kernel alone on this core, on strip R of a P-strip partition (its ghosts
+// held still: no communication) and on the whole network, in alternating rounds so that a drift
+// in the machine's speed hits both alike. Their cost ratio per owned atom is what the strip's
+// memory layout (shorter lattice levels, edge atoms, ghosts) adds to a P-rank run.
+void strip_kernel_bench(const Network& net, const std::vector<Angle>& angles, const KernelParams& params,
+                        std::span<const std::uint8_t> broken, int strip, int parts, std::int64_t evaluations, bool json) {
+  if (mpi_size() != 1) throw InputError("bench --strip times one core: run it without mpirun (or with -n 1)");
+  if (parts < 1 || strip < 0 || strip >= parts)
+    throw InputError(fmt::format("bench --strip {}/{}: the strip must be R/P with 0 <= R < P", strip, parts));
+  KernelTiming whole = kernel_of_strip(net, angles, partition_strips(net, 1, MPI_COMM_WORLD), 0, params, broken);
+  KernelTiming part = kernel_of_strip(net, angles, partition_strips(net, parts, MPI_COMM_WORLD), strip, params, broken);
+  constexpr int kRounds = 20;
+  const std::int64_t per_round = std::max<std::int64_t>(1, evaluations / kRounds);
+  for (int round = 0; round < kRounds; ++round)
+    for (KernelTiming* t : {&whole, &part}) {
+      const double t0 = MPI_Wtime();
+      for (std::int64_t e = 0; e < per_round; ++e) t->kernel->compute(t->state, t->fx, t->fy);
+      t->best = std::min(t->best, (MPI_Wtime() - t0) / static_cast<double>(per_round * t->domain->owned));
+    }
+  const double ratio = part.best / whole.best;
+  if (json) {
+    print_json({{"atoms", net.atom_count()}, {"strip", strip}, {"strips", parts}, {"strip_owned", part.domain->owned},
+                {"strip_ghosts", part.domain->ghosts()}, {"evaluations", per_round * kRounds},
+                {"whole_ns_per_atom", 1e9 * whole.best}, {"strip_ns_per_atom", 1e9 * part.best},
+                {"strip_over_whole", ratio}, {"whole_gathered_share", whole.kernel->gathered_share()},
+                {"strip_gathered_share", part.kernel->gathered_share()}});
+    return;
+  }
+  say("bench --strip {}/{}: the force kernel alone on one core, ghosts held still; fastest of {} alternating rounds of {} evaluations\n",
+      strip, parts, kRounds, per_round);
+  say("  whole network: {} atoms, {:.3f} ns per atom per evaluation; {:.1f}% of the bond slots gathered\n",
+      net.atom_count(), 1e9 * whole.best, 100 * whole.kernel->gathered_share());
+  say("  strip {}: {} owned atoms and {} ghosts, {:.3f} ns per owned atom ({:.3f}x the whole network's); {:.1f}% gathered\n",
+      strip, part.domain->owned, part.domain->ghosts(), 1e9 * part.best, ratio, 100 * part.kernel->gathered_share());
 }
 
 }  // namespace
@@ -31,6 +99,7 @@ void add_bench(CLI::App& app) {
     double strain = 0.1;
     std::int64_t steps = 2000;
     BalanceOptions balance{1000};
+    std::vector<int> strip;  // R, P
     bool json = false;
   };
   auto opt = std::make_shared<Options>();
@@ -46,6 +115,11 @@ void add_bench(CLI::App& app) {
   cmd->add_option("--steps", opt->steps, "time steps")->capture_default_str()->check(CLI::PositiveNumber);
   cmd->add_option("--balance-every", opt->balance.every, "steps between load-balance checks (0: never)")
       ->capture_default_str()->check(CLI::NonNegativeNumber);
+  cmd->add_option("--strip", opt->strip,
+                  "R/P: time the force kernel alone on one core, on strip R of P and on the whole network (ghosts held "
+                  "still, --steps evaluations each)")
+      ->delimiter('/')
+      ->expected(2);
   cmd->add_flag("--json", opt->json, "print a JSON record");
   cmd->callback([opt] {
     validate(opt->model);
@@ -56,6 +130,10 @@ void add_bench(CLI::App& app) {
     DynamicsParams p = opt->dynamics;
     p.kernel.model = opt->model;
     const auto angles = derive_angles(net);
+    if (!opt->strip.empty()) {
+      strip_kernel_bench(net, angles, p.kernel, seed, opt->strip[0], opt->strip[1], opt->steps, opt->json);
+      return;
+    }
     const auto grips = grip_mask(net);
     const auto partition = partition_strips(net, mpi_size(), MPI_COMM_WORLD);
     auto dyn = std::make_unique<Dynamics>(net, angles, partition, p, grips, std::span<const Vec2>{}, seed, MPI_COMM_WORLD);

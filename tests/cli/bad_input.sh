@@ -97,6 +97,8 @@ expect_bad "negative length" "--length: must be > 0, got -3" out.h5 -- lattice -
 expect_bad "unknown option" "--bogus" - -- energy good.h5 --bogus
 expect_bad "unknown subcommand" frobnicate - -- frobnicate
 expect_bad "export without -o" "--output" - -- export good.h5
+expect_bad "bench strip beyond the strips" "bench --strip 2/2: the strip must be R/P with 0 <= R < P" - -- \
+  bench --width 8 --length 16 --strip 2/2
 
 if ((failures)); then
   echo "$failures bad-input case(s) failed"
