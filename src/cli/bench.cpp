@@ -36,8 +36,8 @@ struct KernelTiming {
   double best = INFINITY;  // seconds per owned atom per evaluation, fastest round
 };
 
-KernelTiming kernel_of_strip(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition, int strip,
-                          const KernelParams& params, std::span<const std::uint8_t> broken) {
+KernelTiming kernel_of_strip(const Network& net, const std::vector<Angle>& angles, const StripPartition& partition,
+                             int strip, const KernelParams& params, std::span<const std::uint8_t> broken) {
   KernelTiming t;
   t.domain = std::make_unique<LocalDomain>(build_strip_domain(net, angles, partition, strip));
   t.state.resize(t.domain->global_atom.size());
