@@ -53,16 +53,8 @@ Dynamics::Dynamics(const Network& net, const std::vector<Angle>& angles, const S
       box_x_(net.box.length.x),
       domain_(build_local_domain(net, angles, partition, comm)),
       halo_(domain_, comm),
-      kernel_(net, angles, domain_, params.kernel, broken) {
-  const std::size_t n = domain_.global_atom.size();
-  state_.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    const auto g = domain_.global_atom[k];
-    state_.x[k] = net.position[g].x;
-    state_.y[k] = net.position[g].y;
-    state_.vx[k] = velocity.empty() ? 0.0 : velocity[g].x;
-    state_.vy[k] = velocity.empty() ? 0.0 : velocity[g].y;
-  }
+      kernel_(net, angles, domain_, params.kernel, broken),
+      state_(local_state(net, domain_, velocity)) {
   fx_.assign(domain_.owned, 0.0);
   fy_.assign(domain_.owned, 0.0);
   dt_over_m_.resize(domain_.owned);

@@ -94,6 +94,19 @@ Adjacency bonds_by_direction(const Network& net) {
 
 }  // namespace
 
+AtomState local_state(const Network& net, const LocalDomain& domain, std::span<const Vec2> velocity) {
+  AtomState s;
+  s.resize(domain.global_atom.size());
+  for (std::size_t k = 0; k < domain.global_atom.size(); ++k) {
+    const auto g = domain.global_atom[k];
+    s.x[k] = net.position[g].x;
+    s.y[k] = net.position[g].y;
+    s.vx[k] = velocity.empty() ? 0.0 : velocity[g].x;
+    s.vy[k] = velocity.empty() ? 0.0 : velocity[g].y;
+  }
+  return s;
+}
+
 BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angles, const LocalDomain& domain,
                        const KernelParams& params, std::span<const std::uint8_t> broken)
     : domain_(domain), p_(params), box_(reference.box), local_(domain.global_atom.size()) {

@@ -33,6 +33,10 @@ struct AtomState {
   void resize(std::size_t n) { x.resize(n); y.resize(n); vx.resize(n); vy.resize(n); }
 };
 
+// The local atoms of `domain` at the positions of `net` and `velocity` (one per global atom, or
+// empty: at rest).
+AtomState local_state(const Network& net, const LocalDomain& domain, std::span<const Vec2> velocity = {});
+
 // Sums over the terms this rank counts: half of every bond at each owned end, angles at owned vertices.
 struct LocalEnergy {
   double bond = 0.0, angle = 0.0;

@@ -40,11 +40,7 @@ KernelTiming kernel_of_strip(const Network& net, const std::vector<Angle>& angle
                              int strip, const KernelParams& params, std::span<const std::uint8_t> broken) {
   KernelTiming t;
   t.domain = std::make_unique<LocalDomain>(build_strip_domain(net, angles, partition, strip));
-  t.state.resize(t.domain->global_atom.size());
-  for (std::size_t k = 0; k < t.domain->global_atom.size(); ++k) {
-    t.state.x[k] = net.position[t.domain->global_atom[k]].x;
-    t.state.y[k] = net.position[t.domain->global_atom[k]].y;
-  }
+  t.state = local_state(net, *t.domain);
   t.kernel = std::make_unique<BondKernel>(net, angles, *t.domain, params, broken);
   t.fx.resize(t.domain->owned);
   t.fy.resize(t.domain->owned);
