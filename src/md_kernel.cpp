@@ -31,37 +31,56 @@ inline double inverse_sqrt(double r2) {
   return y;
 }
 
-// Pieces shorter than this gather: a loop over a few atoms costs more than their gathers.
-constexpr std::size_t kMinPiece = 16;
+// The width of the bond loop's vectors (GCC takes 16 entries at a time: int32 flags beside doubles).
+constexpr std::size_t kBlock = 16;
 
 // The pieces of every chunk of `length` entries where rows [row0, row0 + rows) of `index` (rows of
-// `length` entries) all have constant offsets; the short ones and the rest gather.
+// `length` entries) all have constant offsets; the rest gathers. Contiguous pieces start and end
+// on whole vectors of kBlock entries from the chunk's start (or at its end): a piece that starts
+// or ends inside a vector loads and stores across cache lines and ends in scalar entries, which
+// costs more than gathering the entries of the vector it cuts (measured: a honeycomb whose runs
+// were cut at entry 71 of each chunk ran 1.2x slower, cut at entry 64 1.01x).
 OffsetPieces constant_offset_pieces(const std::vector<std::int32_t>& index, std::size_t length, std::size_t row0,
                                     std::size_t rows) {
   OffsetPieces out;
   auto offset = [&](std::size_t r, std::size_t i) {
     return static_cast<std::int64_t>(index[(row0 + r) * length + i]) - static_cast<std::int64_t>(i);
   };
+  auto add = [&](std::int32_t begin, std::int32_t end, const std::int32_t* offsets) {
+    if (begin >= end) return;
+    const bool gathered = offsets == nullptr;
+    if (gathered && out.pieces.size() > static_cast<std::size_t>(out.chunk_start.back()) &&
+        out.pieces.back().offset[0] == OffsetPieces::kGathered && out.pieces.back().end == begin) {
+      out.pieces.back().end = end;
+      return;
+    }
+    OffsetPieces::Piece piece{begin, end, {}};
+    for (std::size_t r = 0; r < 4; ++r) piece.offset[r] = gathered ? OffsetPieces::kGathered : offsets[r];
+    out.pieces.push_back(piece);
+  };
   for (std::size_t first = 0; first < length; first += kChunk) {
     out.chunk_start.push_back(static_cast<std::int32_t>(out.pieces.size()));
-    const std::size_t end = std::min(length, first + kChunk);
-    for (std::size_t begin = first, i = first + 1; begin < end; begin = i++) {
-      auto same = [&](std::size_t at) {
+    const std::int32_t size = static_cast<std::int32_t>(std::min(length, first + kChunk) - first);
+    const std::int32_t block = static_cast<std::int32_t>(kBlock);
+    for (std::int32_t begin = 0, i = 1; begin < size; begin = i++) {
+      auto same = [&](std::int32_t at) {
         for (std::size_t r = 0; r < rows; ++r)
-          if (offset(r, at) != offset(r, begin)) return false;
+          if (offset(r, first + at) != offset(r, first + begin)) return false;
         return true;
       };
-      while (i < end && same(i)) ++i;
-      OffsetPieces::Piece piece{static_cast<std::int32_t>(begin - first), static_cast<std::int32_t>(i - first), {}};
-      const bool contiguous = i - begin >= std::min(kMinPiece, end - first);
+      while (i < size && same(i)) ++i;
+      const std::int32_t whole_begin = (begin + block - 1) / block * block;
+      const std::int32_t whole_end = i == size ? size : i / block * block;
+      if (whole_end - whole_begin < std::min(block, size)) {
+        add(begin, i, nullptr);
+        continue;
+      }
+      std::int32_t offsets[4];
       for (std::size_t r = 0; r < 4; ++r)
-        piece.offset[r] = contiguous && r < rows ? static_cast<std::int32_t>(offset(r, begin)) : OffsetPieces::kGathered;
-      const bool extends = out.pieces.size() > static_cast<std::size_t>(out.chunk_start.back()) &&
-                           out.pieces.back().offset[0] == OffsetPieces::kGathered;
-      if (!contiguous && extends)
-        out.pieces.back().end = piece.end;
-      else
-        out.pieces.push_back(piece);
+        offsets[r] = r < rows ? static_cast<std::int32_t>(offset(r, first + begin)) : OffsetPieces::kGathered;
+      add(begin, whole_begin, nullptr);
+      add(whole_begin, whole_end, offsets);
+      add(whole_end, i, nullptr);
     }
   }
   out.chunk_start.push_back(static_cast<std::int32_t>(out.pieces.size()));

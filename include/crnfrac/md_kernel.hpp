@@ -45,7 +45,9 @@ struct LocalEnergy {
 // The entries of each chunk of atoms, split where their index rows stop being i + offset for atoms
 // i: constant offsets load contiguously, and a lattice has them for whole levels of atoms. A piece
 // spans entries [begin, end) of its chunk; offset[r] is the constant offset of its row r, or all
-// are kGathered and the piece loads through the index.
+// are kGathered and the piece loads through the index. Contiguous pieces begin and end on whole
+// vectors of the bond loop (16 entries from the chunk's start, or the chunk's end); the entries of
+// a vector where a run ends gather.
 struct OffsetPieces {
   static constexpr std::int32_t kGathered = INT32_MIN;
   struct Piece {
