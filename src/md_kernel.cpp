@@ -34,53 +34,63 @@ inline double inverse_sqrt(double r2) {
 // The width of the bond loop's vectors (GCC takes 16 entries at a time: int32 flags beside doubles).
 constexpr std::size_t kBlock = 16;
 
-// The pieces of every chunk of `length` entries where rows [row0, row0 + rows) of `index` (rows of
-// `length` entries) all have constant offsets; the rest gathers. Contiguous pieces start and end
-// on whole vectors of kBlock entries from the chunk's start (or at its end): a piece that starts
-// or ends inside a vector loads and stores across cache lines and ends in scalar entries, which
-// costs more than gathering the entries of the vector it cuts (measured: a honeycomb whose runs
-// were cut at entry 71 of each chunk ran 1.2x slower, cut at entry 64 1.01x).
+// The pieces of every chunk of `length` entries, by whole vectors of kBlock entries from the
+// chunk's start (the bond loop's width). A vector loads contiguously where rows [row0, row0 + rows)
+// of `index` (rows of `length` entries) have one constant offset each over it, and consecutive
+// such vectors with the same offsets form one piece. A piece that began or ended inside a vector
+// loaded and stored across cache lines and ended in scalar entries (a honeycomb whose runs were
+// cut at entry 71 of each chunk ran 1.2x slower, at entry 64 1.01x), so a vector where a run ends
+// instead blends the vectors of its runs (one row, up to kMaxRuns runs) or gathers.
 OffsetPieces constant_offset_pieces(const std::vector<std::int32_t>& index, std::size_t length, std::size_t row0,
                                     std::size_t rows) {
+  using Piece = OffsetPieces::Piece;
   OffsetPieces out;
   auto offset = [&](std::size_t r, std::size_t i) {
-    return static_cast<std::int64_t>(index[(row0 + r) * length + i]) - static_cast<std::int64_t>(i);
+    return static_cast<std::int32_t>(index[(row0 + r) * length + i] - static_cast<std::int64_t>(i));
   };
-  auto add = [&](std::int32_t begin, std::int32_t end, const std::int32_t* offsets) {
-    if (begin >= end) return;
-    const bool gathered = offsets == nullptr;
-    if (gathered && out.pieces.size() > static_cast<std::size_t>(out.chunk_start.back()) &&
-        out.pieces.back().offset[0] == OffsetPieces::kGathered && out.pieces.back().end == begin) {
-      out.pieces.back().end = end;
-      return;
+  // The runs of row 0 over the vector's entries [first + begin, first + end) into `piece`; false if
+  // there are more than kMaxRuns or a run's vector would load beyond the rows. Unused runs repeat
+  // the last one, so their loads stay in range.
+  auto blend = [&](std::size_t first, Piece& piece) {
+    int runs = 0;
+    for (std::int32_t j = piece.begin; j < piece.end; ++j) {
+      const std::int32_t o = offset(0, first + j);
+      if (runs > 0 && o == piece.offset[runs - 1]) continue;
+      const std::int64_t lowest = static_cast<std::int64_t>(first) + piece.begin + o;
+      if (runs == OffsetPieces::kMaxRuns || lowest < 0 || lowest + (piece.end - piece.begin) > static_cast<std::int64_t>(length))
+        return false;
+      if (runs > 0) piece.run_end[runs - 1] = j;
+      piece.offset[runs++] = o;
     }
-    OffsetPieces::Piece piece{begin, end, {}};
-    for (std::size_t r = 0; r < 4; ++r) piece.offset[r] = gathered ? OffsetPieces::kGathered : offsets[r];
-    out.pieces.push_back(piece);
+    piece.runs = runs;
+    for (int r = runs; r < OffsetPieces::kMaxRuns; ++r) piece.offset[r] = piece.offset[r - 1];
+    for (int r = runs - 1; r < OffsetPieces::kMaxRuns - 1; ++r) piece.run_end[r] = piece.end;
+    return true;
+  };
+  auto uniform = [&](std::size_t first, Piece& piece) {
+    for (std::size_t r = 0; r < rows; ++r) {
+      piece.offset[r] = offset(r, first + piece.begin);
+      for (std::int32_t j = piece.begin + 1; j < piece.end; ++j)
+        if (offset(r, first + j) != piece.offset[r]) return false;
+    }
+    return true;
   };
   for (std::size_t first = 0; first < length; first += kChunk) {
     out.chunk_start.push_back(static_cast<std::int32_t>(out.pieces.size()));
-    const std::int32_t size = static_cast<std::int32_t>(std::min(length, first + kChunk) - first);
-    const std::int32_t block = static_cast<std::int32_t>(kBlock);
-    for (std::int32_t begin = 0, i = 1; begin < size; begin = i++) {
-      auto same = [&](std::int32_t at) {
-        for (std::size_t r = 0; r < rows; ++r)
-          if (offset(r, first + at) != offset(r, first + begin)) return false;
-        return true;
-      };
-      while (i < size && same(i)) ++i;
-      const std::int32_t whole_begin = (begin + block - 1) / block * block;
-      const std::int32_t whole_end = i == size ? size : i / block * block;
-      if (whole_end - whole_begin < std::min(block, size)) {
-        add(begin, i, nullptr);
-        continue;
+    const std::size_t size = std::min(length, first + kChunk) - first;
+    for (std::size_t begin = 0; begin < size; begin += kBlock) {
+      Piece piece{static_cast<std::int32_t>(begin), static_cast<std::int32_t>(std::min(size, begin + kBlock)), {}, 1, {}};
+      std::fill(std::begin(piece.offset), std::end(piece.offset), OffsetPieces::kGathered);
+      const bool loads = rows == 1 ? blend(first, piece) : uniform(first, piece);
+      if (!loads) {
+        piece.runs = 1;
+        std::fill(std::begin(piece.offset), std::end(piece.offset), OffsetPieces::kGathered);
       }
-      std::int32_t offsets[4];
-      for (std::size_t r = 0; r < 4; ++r)
-        offsets[r] = r < rows ? static_cast<std::int32_t>(offset(r, first + begin)) : OffsetPieces::kGathered;
-      add(begin, whole_begin, nullptr);
-      add(whole_begin, whole_end, offsets);
-      add(whole_end, i, nullptr);
+      Piece* last = out.pieces.size() > static_cast<std::size_t>(out.chunk_start.back()) ? &out.pieces.back() : nullptr;
+      if (piece.runs == 1 && last && last->runs == 1 && std::equal(piece.offset, piece.offset + 4, last->offset))
+        last->end = piece.end;
+      else
+        out.pieces.push_back(piece);
     }
   }
   out.chunk_start.push_back(static_cast<std::int32_t>(out.pieces.size()));
@@ -234,16 +244,30 @@ struct Coefficients {
   double k_t, c0, eta;           // angles
 };
 
-// Where a piece's index row is v + offset for every atom v of the piece, the bond loop loads
-// contiguously; elsewhere it gathers through the index array. Both give the same values, and the
-// arithmetic is the same code, so a piece boundary (which differs between ranks) changes nothing.
+// Where a piece's index row is v + offset for every atom v of the piece, the bond loop loads its
+// neighbours' values contiguously; in a blended vector it loads the contiguous vector of each run
+// and selects per entry; elsewhere it gathers through the index array. All give the same values,
+// and the arithmetic is the same code, so a piece boundary (which differs between ranks) changes
+// nothing.
 struct Gathered {
   const std::int32_t* __restrict index;  // of the piece's first atom
-  std::int64_t operator()(std::size_t j) const { return index[j]; }
+  double operator()(const double* __restrict a, std::size_t j) const { return a[index[j]]; }
 };
 struct Offset {
   std::int64_t first;  // neighbour index of the piece's first atom
-  std::int64_t operator()(std::size_t j) const { return first + static_cast<std::int64_t>(j); }
+  double operator()(const double* __restrict a, std::size_t j) const { return a[first + static_cast<std::int64_t>(j)]; }
+};
+// (Members, not arrays: GCC vectorises the loads only then.)
+struct Blended {
+  std::int64_t first0, first1, first2;  // each run's neighbour index at the piece's first atom
+  std::int64_t end0, end1;              // the first two runs' ends, from the piece's first atom
+  double operator()(const double* __restrict a, std::size_t j) const {
+    static_assert(OffsetPieces::kMaxRuns == 3);
+    const std::int64_t i = static_cast<std::int64_t>(j);
+    const double p = a[first0 + i], q = a[first1 + i], r = a[first2 + i];
+    const double pq = i < end0 ? p : q;
+    return i < end1 ? pq : r;
+  }
 };
 
 // Per chunk of atoms, what the bond loop of each slot leaves for the angle loop.
@@ -273,12 +297,11 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
   std::int64_t died = 0;
   for (std::size_t j = 0; j < m; ++j) {
     const std::size_t v = first + j, e = e0 + j;
-    const std::int64_t n = neighbour(j);
     // A strip (y not periodic) has no image shifts along y: a load and a conversion less per bond
     // (1.06x on the CRN, whose bond loop is bound by its loads).
-    const double dx = PeriodicY ? x[n] - x[v] + (image_x[e] * c.lx + image_y[e] * c.tilt)
-                                : x[n] - x[v] + image_x[e] * c.lx;
-    const double dy = PeriodicY ? y[n] - y[v] + image_y[e] * c.ly : y[n] - y[v];
+    const double dx = PeriodicY ? neighbour(x, j) - x[v] + (image_x[e] * c.lx + image_y[e] * c.tilt)
+                                : neighbour(x, j) - x[v] + image_x[e] * c.lx;
+    const double dy = PeriodicY ? neighbour(y, j) - y[v] + image_y[e] * c.ly : neighbour(y, j) - y[v];
     const double r2 = dx * dx + dy * dy;
     const double was = live[e];
     const double now = r2 > c.eps2 ? 0.0 : was;
@@ -287,7 +310,7 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
     const double inv_r = inverse_sqrt(r2);
     const double r = r2 * inv_r;
     const double ux = dx * inv_r, uy = dy * inv_r;
-    const double dvx = vx[n] - vx[v], dvy = vy[n] - vy[v];
+    const double dvx = neighbour(vx, j) - vx[v], dvy = neighbour(vy, j) - vy[v];
     const double rdot = ux * dvx + uy * dvy;
     ex[j] = ux;
     ey[j] = uy;
@@ -338,8 +361,15 @@ void vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t
                                     ch.ex[k] + j0, ch.ey[k] + j0, ch.iu[k] + j0, ch.lu[k] + j0, ch.bf[k] + j0,
                                     ch.pw[k] + j0, ch.wx[k] + j0, ch.wy[k] + j0);
         };
-        died += offset == OffsetPieces::kGathered ? bonds(Gathered{nbr + e0 + j0})
-                                                  : bonds(Offset{static_cast<std::int64_t>(first + j0) + offset});
+        const OffsetPieces::Piece& piece = row.pieces[p];
+        const std::int64_t at = static_cast<std::int64_t>(first + j0);
+        if (offset == OffsetPieces::kGathered)
+          died += bonds(Gathered{nbr + e0 + j0});
+        else if (piece.runs == 1)
+          died += bonds(Offset{at + offset});
+        else
+          died += bonds(Blended{at + piece.offset[0], at + piece.offset[1], at + piece.offset[2],
+                                piece.run_end[0] - piece.begin, piece.run_end[1] - piece.begin});
       }
     }
     if (died) dead_chunks.push_back(static_cast<std::int32_t>(chunk));

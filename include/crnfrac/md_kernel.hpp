@@ -42,17 +42,20 @@ struct LocalEnergy {
   double bond = 0.0, angle = 0.0;
 };
 
-// The entries of each chunk of atoms, split where their index rows stop being i + offset for atoms
-// i: constant offsets load contiguously, and a lattice has them for whole levels of atoms. A piece
-// spans entries [begin, end) of its chunk; offset[r] is the constant offset of its row r, or all
-// are kGathered and the piece loads through the index. Contiguous pieces begin and end on whole
-// vectors of the bond loop (16 entries from the chunk's start, or the chunk's end); the entries of
-// a vector where a run ends gather.
+// The entries of each chunk of atoms by vectors of the bond loop (16 entries from the chunk's
+// start), where their index rows stop being i + offset for atoms i: constant offsets load
+// contiguously, and a lattice has them for whole levels of atoms. A piece spans entries
+// [begin, end) of its chunk; offset[r] is the constant offset of its row r, or all are kGathered
+// and the piece loads through the index. A vector of one row where runs of constant offset meet
+// is a piece of `runs` runs: offset[r] up to entry run_end[r], the last up to `end`.
 struct OffsetPieces {
   static constexpr std::int32_t kGathered = INT32_MIN;
+  static constexpr int kMaxRuns = 3;
   struct Piece {
     std::int32_t begin, end;
     std::int32_t offset[4];
+    std::int32_t runs;
+    std::int32_t run_end[kMaxRuns - 1];
   };
   std::vector<Piece> pieces;
   std::vector<std::int32_t> chunk_start;  // chunk c: pieces[chunk_start[c]] .. pieces[chunk_start[c + 1]]
