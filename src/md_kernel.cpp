@@ -354,19 +354,18 @@ void vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t
       const std::size_t e0 = k * nl + first;
       const OffsetPieces& row = pieces[k];
       for (std::int32_t p = row.chunk_start[chunk]; p < row.chunk_start[chunk + 1]; ++p) {
-        const std::size_t j0 = row.pieces[p].begin;
-        const std::int32_t offset = row.pieces[p].offset[0];
+        const OffsetPieces::Piece& piece = row.pieces[p];
+        const std::size_t j0 = piece.begin;
         auto bonds = [&](auto neighbour) {
-          return slot_bonds<Damped, PeriodicY>(row.pieces[p].end - j0, first + j0, e0 + j0, neighbour, x, y, vx, vy, image_x, image_y, live, c,
+          return slot_bonds<Damped, PeriodicY>(piece.end - j0, first + j0, e0 + j0, neighbour, x, y, vx, vy, image_x, image_y, live, c,
                                     ch.ex[k] + j0, ch.ey[k] + j0, ch.iu[k] + j0, ch.lu[k] + j0, ch.bf[k] + j0,
                                     ch.pw[k] + j0, ch.wx[k] + j0, ch.wy[k] + j0);
         };
-        const OffsetPieces::Piece& piece = row.pieces[p];
         const std::int64_t at = static_cast<std::int64_t>(first + j0);
-        if (offset == OffsetPieces::kGathered)
+        if (piece.offset[0] == OffsetPieces::kGathered)
           died += bonds(Gathered{nbr + e0 + j0});
         else if (piece.runs == 1)
-          died += bonds(Offset{at + offset});
+          died += bonds(Offset{at + piece.offset[0]});
         else
           died += bonds(Blended{at + piece.offset[0], at + piece.offset[1], at + piece.offset[2],
                                 piece.run_end[0] - piece.begin, piece.run_end[1] - piece.begin});
