@@ -49,8 +49,8 @@ OffsetPieces constant_offset_pieces(const std::vector<std::int32_t>& index, std:
     return static_cast<std::int32_t>(index[(row0 + r) * length + i] - static_cast<std::int64_t>(i));
   };
   // The runs of row 0 over the vector's entries [first + begin, first + end) into `piece`; false if
-  // there are more than kMaxRuns or a run's vector would load beyond the rows. Unused runs repeat
-  // the last one, so their loads stay in range.
+  // there are more than kMaxRuns or a run's vector would load beyond the rows. A blended vector's
+  // unused runs repeat its last one, so their loads stay in range.
   auto blend = [&](std::size_t first, Piece& piece) {
     int runs = 0;
     for (std::int32_t j = piece.begin; j < piece.end; ++j) {
@@ -63,6 +63,7 @@ OffsetPieces constant_offset_pieces(const std::vector<std::int32_t>& index, std:
       piece.offset[runs++] = o;
     }
     piece.runs = runs;
+    if (runs == 1) return true;
     for (int r = runs; r < OffsetPieces::kMaxRuns; ++r) piece.offset[r] = piece.offset[r - 1];
     for (int r = runs - 1; r < OffsetPieces::kMaxRuns - 1; ++r) piece.run_end[r] = piece.end;
     return true;
