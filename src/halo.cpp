@@ -111,17 +111,22 @@ LocalDomain build_strip_domain(const Network& net, const std::vector<Angle>& ang
   // on owned atoms and the kernel's vertex pass stops after them.
   const auto group = memory_groups(net);
   const double x0 = strip_start_x(net, std::vector(d.global_atom.begin(), d.global_atom.begin() + d.owned));
-  auto key = [&](std::int32_t i) {
-    const double x = net.position[i].x - x0;
-    return std::tuple(group[i], net.box.periodic[0] ? wrap(x, net.box.length.x) : x, net.position[i].y, i);
-  };
   std::vector<std::uint8_t> crosses(net.atom_count(), 0);
   for (const auto& [i, j] : net.bonds)
     if ((owner[i] == d.rank) != (owner[j] == d.rank)) crosses[i] = crosses[j] = 1;
-  std::sort(d.global_atom.begin(), d.global_atom.begin() + d.owned,
-            [&](std::int32_t i, std::int32_t j) { return std::pair(crosses[i], key(i)) < std::pair(crosses[j], key(j)); });
-  std::sort(d.global_atom.begin() + d.owned, d.global_atom.end(),
-            [&](std::int32_t i, std::int32_t j) { return std::pair(!crosses[i], key(i)) < std::pair(!crosses[j], key(j)); });
+  // Sort keys computed once per held atom (the sorts compare each atom many times): the atoms
+  // bonded across an edge last among the owned ones, first among the ghosts.
+  using Key = std::tuple<bool, double, double, double, std::int32_t>;
+  std::vector<Key> key(net.atom_count());
+  for (std::size_t k = 0; k < d.global_atom.size(); ++k) {
+    const std::int32_t i = d.global_atom[k];
+    const double x = net.position[i].x - x0;
+    const bool edge_last = static_cast<std::int32_t>(k) < d.owned ? crosses[i] != 0 : crosses[i] == 0;
+    key[i] = Key(edge_last, group[i], net.box.periodic[0] ? wrap(x, net.box.length.x) : x, net.position[i].y, i);
+  }
+  auto by_key = [&](std::int32_t i, std::int32_t j) { return key[i] < key[j]; };
+  std::sort(d.global_atom.begin(), d.global_atom.begin() + d.owned, by_key);
+  std::sort(d.global_atom.begin() + d.owned, d.global_atom.end(), by_key);
   d.near_ghosts = static_cast<std::int32_t>(std::count_if(d.global_atom.begin() + d.owned, d.global_atom.end(),
                                                            [&](std::int32_t g) { return crosses[g] != 0; }));
   d.global_bond = mine.bonds;
