@@ -35,4 +35,17 @@ void raise_if_any(MPI_Comm comm, const std::optional<std::string>& local_error) 
   throw InputError(message);
 }
 
+void compute_on_root(MPI_Comm comm, std::span<double> values, const std::function<void()>& compute) {
+  std::optional<std::string> error;
+  if (is_root(comm)) {
+    try {
+      compute();
+    } catch (const InputError& e) {
+      error = e.what();
+    }
+  }
+  raise_if_any(comm, error);
+  if (!values.empty()) MPI_Bcast(values.data(), static_cast<int>(values.size()), MPI_DOUBLE, 0, comm);
+}
+
 }  // namespace crnfrac

@@ -50,6 +50,12 @@ const std::vector<std::string>& fracture_keys();
 // Reads `deck_path` (may be empty), then applies "key=value" overrides (TOML values; bare words
 // are strings). InputError naming the key (and listing the allowed ones) on any problem.
 FractureConfig read_fracture_config(const std::string& deck_path, const std::vector<std::string>& overrides);
+// InputError naming the first key whose value is out of range (or a missing sample, or not
+// exactly one of delta and delta_ratio).
+void validate(const FractureConfig& c);
+// The physics of a run at total grip displacement `delta`, which a restart must share (not the
+// step limit or output intervals).
+std::string physics_fingerprint(const FractureConfig& c, double delta);
 Parameters to_parameters(const FractureConfig& c);
 
 struct FractureResult {

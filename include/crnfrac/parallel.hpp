@@ -2,7 +2,9 @@
 // MPI helpers shared by every module: rank identity, rank-0 output, collective error checks.
 #include <mpi.h>
 
+#include <functional>
 #include <optional>
+#include <span>
 #include <string>
 
 namespace crnfrac {
@@ -20,5 +22,10 @@ inline bool is_root(MPI_Comm comm = MPI_COMM_WORLD) { return mpi_rank(comm) == 0
 // Collective: if any rank passes an error, every rank throws InputError with the message of the
 // lowest such rank, so all ranks leave together and none waits in a later collective.
 void raise_if_any(MPI_Comm comm, const std::optional<std::string>& local_error);
+
+// Collective: `compute` runs on rank 0 only (serial statics, file writes) and fills `values`
+// there; then every rank holds rank 0's values. An InputError thrown by `compute` is raised on
+// every rank.
+void compute_on_root(MPI_Comm comm, std::span<double> values, const std::function<void()>& compute);
 
 }  // namespace crnfrac
