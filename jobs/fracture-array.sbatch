@@ -3,7 +3,7 @@
 #SBATCH --array=0-119
 #SBATCH --ntasks=4
 #SBATCH --time=04:00:00
-#SBATCH --output=ensemble/slurm-%A_%a.out
+#SBATCH --output=slurm-%A_%a.out
 # An ensemble of fracture runs as a Slurm job array: one array task per (Delta/Delta_G, repeat)
 # pair, task = ratio_index * REPEATS + repeat. Repeat k of REPEATS runs with
 # dt = DT0 (1 + 0.03 (k - (REPEATS - 1)/2)): the paper repeats each driving ~20 times with dt
@@ -13,7 +13,10 @@
 #   DECK (input/fracture_crn.toml), RATIOS ("1.5 2 2.5 3 3.5 4"), REPEATS (20), DT0 (0.02),
 #   OUT (ensemble), CRNFRAC (build/crnfrac), MPIRUN (mpirun), DRY_RUN (1: print, run nothing),
 #   EXTRA_SETTINGS (space-separated key=value deck overrides for every task).
-# tools/ensemble runs the same tasks on a workstation; tools/aggregate collects the summaries.
+# Slurm does not create the folder of --output: the default log goes to the submit directory;
+# jobs/submit-ensemble makes OUT/logs and passes --output there (and chains sample, array and
+# aggregate jobs). tools/ensemble runs the same tasks on a workstation; tools/aggregate collects
+# the summaries.
 # The default --array covers 6 ratios x 20 repeats; adjust it with RATIOS and REPEATS.
 set -euo pipefail
 
@@ -43,7 +46,11 @@ settings=()
 for s in ${EXTRA_SETTINGS:-}; do settings+=(--set "$s"); done
 run=("${mpirun[@]}" "$crnfrac" fracture "$deck" --set "delta_ratio=$ratio" --set "dt=$dt" --set progress_every=0
      "${settings[@]}" -o "$out/$name.h5" --json)
-[ -e "$out/$name.h5.ckpt0" ] || [ -e "$out/$name.h5.ckpt1" ] && run+=(--restart)
+resume=""
+if [ -e "$out/$name.h5.ckpt0" ] || [ -e "$out/$name.h5.ckpt1" ]; then
+  run+=(--restart)
+  resume="resuming $out/$name.h5 from its checkpoint"
+fi
 summary=("$crnfrac" summary "$out/$name.h5" --json)
 
 if [ "${DRY_RUN:-0}" = 1 ]; then
@@ -52,6 +59,7 @@ if [ "${DRY_RUN:-0}" = 1 ]; then
   exit 0
 fi
 mkdir -p "$out"
+[ -z "$resume" ] || echo "task $task: $resume"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 # Written under a temporary name first, so a killed task never leaves a summary that looks done.
 # The run's progress and timing table go to $out/$name.log.

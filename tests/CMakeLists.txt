@@ -46,3 +46,5 @@ foreach(script ${cli_tests})
   add_test(NAME cli_${name} COMMAND bash ${script} WORKING_DIRECTORY ${work})
   set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli)
 endforeach()
+# slurm.sh starts a one-node Slurm and uses its CPUs; it skips (77) where the daemons cannot start.
+set_tests_properties(cli_slurm PROPERTIES LABELS "cli;slurm" SKIP_RETURN_CODE 77 PROCESSORS 2)

@@ -6,7 +6,7 @@ set -euo pipefail
 job=$CRNFRAC_SOURCE_DIR/jobs/fracture-array.sbatch
 bash -n "$job"
 fail() { echo "FAIL: $*"; exit 1; }
-rm -rf ens curves.png  # the scratch directory outlives a test run: start clean
+rm -rf ens dry curves.png  # the scratch directory outlives a test run: start clean
 
 plan=$(DRY_RUN=1 SLURM_ARRAY_TASK_ID=23 RATIOS="1.5 2 3" REPEATS=10 DT0=0.02 bash "$job")
 # task 23 = ratio index 2 (3), repeat 3: dt = 0.02 (1 + 0.03 (3 - 4.5)) = 0.0191
@@ -49,4 +49,17 @@ PY
 [ -s curves.png ] || fail "no figure"
 bad=$("$CRNFRAC_SOURCE_DIR/tools/ensemble" --deck deck.toml --repeats 0 2>&1) && fail "--repeats 0 accepted"
 grep -q "repeats 0: must be a positive integer" <<< "$bad" || fail "bad --repeats message: $bad"
+# jobs/submit-ensemble (tests/cli/slurm.sh runs it on a real Slurm): the dry run chains the three
+# jobs, sizes the array, picks the launcher and creates nothing; bad options exit 2.
+submit=$CRNFRAC_SOURCE_DIR/jobs/submit-ensemble
+"$submit" --help | grep -q -- "--sample-command" || fail "submit-ensemble --help"
+plan=$(RANKS=3 "$submit" --deck deck.toml --ratios "2 3" --repeats 5 --out dry --launcher srun \
+  --sample-command "crnfrac lattice -o strip.h5" --sbatch "--qos=long" --dry-run) || fail "submit-ensemble --dry-run: $plan"
+[ "$(grep -c "sbatch --parsable" <<< "$plan")" -eq 3 ] || fail "three sbatch commands expected: $plan"
+grep "^array=" <<< "$plan" | grep -q -- "MPIRUN='srun --mpi=pmix' .*--array=0-9 --ntasks=3 .*--output=dry/logs/task-%A_%a.out --dependency=afterok:\$sample .*--qos=long .*fracture-array.sbatch)$" ||
+  fail "array command: $plan"
+grep "^aggregate=" <<< "$plan" | grep -q -- "--dependency=afterok:\$array .*tools/aggregate dry .*-o dry/curves.png" || fail "aggregate command: $plan"
+[ ! -e dry ] || fail "--dry-run created dry/"
+bad=$("$submit" --deck deck.toml --ratios 3 --repeats 2 --out dry --launcher pmi2 2>&1) && fail "--launcher pmi2 accepted"
+grep -q "launcher pmi2: must be mpirun or srun" <<< "$bad" || fail "bad --launcher message: $bad"
 echo "jobs: 1 passed, 0 failed"
