@@ -283,7 +283,7 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
 
   // Steady window: past the start-up transient, short of the end zone. If the main tip jumped
   // across it (it linked up with damage ahead: a macro-branched CRN crack), the damage front
-  // gives v instead (physics.md section 8: branches lag, so it is the tip where it differs).
+  // gives v instead (docs/model.md, Crack measurements: branches lag, so it is the tip where it differs).
   std::vector<double> ts, xs;
   auto in_window = [&](const std::vector<TipPoint>& points) {
     ts.clear(), xs.clear();
@@ -326,7 +326,7 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   rep.length_rate_mean = rate.mean;
   rep.length_rate_rms = rate.rms;
   // The main-crack tip on the same grid and with the same smoothing: the oscillation of v to set
-  // beside that of dL/dt (physics.md section 4: dL/dt oscillates with branching, v much less).
+  // beside that of dL/dt (docs/model.md, Crack measurements: dL/dt oscillates with branching, v much less).
   const std::vector<double> tip_on_grid = step_function(
       rep.time, rep.tip.size(), [&](std::size_t i) { return rep.tip[i].t; }, [&](std::size_t i) { return rep.tip[i].x; },
       rep.x_seed_tip);

@@ -286,7 +286,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   const double dt_max = stable_dt(model, config.eta);
   if (config.dt > dt_max) {
     const std::string what = fmt::format("dt: {} exceeds the stability estimate {:.4g} of semi-implicit Euler at eta = {} "
-                                         "(physics.md section 1)", config.dt, dt_max, config.eta);
+                                         "(docs/model.md, Time integration)", config.dt, dt_max, config.eta);
     if (!config.force_dt) throw InputError(what + "; set force_dt = true to run anyway");
     say("warning: " + what + "\n");
   }

@@ -69,7 +69,7 @@ double strip_start_x(const Network& net, const std::vector<std::int32_t>& atoms)
 // the bond switches scatter the neighbours in index (the four commonest differences cover a third
 // of the bonds), so the groups are bands three bond lengths high, which keeps a chunk's
 // neighbours in the L1 cache (1.17x on the 44k CRN; the honeycomb runs 1.15x slower in bands:
-// docs/fracture.md, Speed).
+// docs/dev/2026-12-optimisation-rounds.md, round 5).
 std::vector<double> memory_groups(const Network& net) {
   const std::size_t n = net.atom_count();
   std::map<std::int64_t, std::int64_t> difference_count;

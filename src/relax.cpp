@@ -64,7 +64,7 @@ RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& m
   };
 
   // Time step from the honeycomb's highest phonon, omega^2 = (3 k_r + 13.5 k_theta / a^2) / m
-  // (physics.md section 1); dt_max stays below the symplectic-Euler limit 2 / omega.
+  // (docs/model.md, Time integration); dt_max stays below the symplectic-Euler limit 2 / omega.
   const double omega_max = std::sqrt((3.0 * model.k_r + 13.5 * model.k_theta / (model.a * model.a)) / model.mass);
   const double dt_max = 1.0 / omega_max, dt_min = 0.02 * dt_max;
   const double max_move = 0.05 * model.a;  // per step, guards against wild first steps

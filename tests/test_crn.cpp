@@ -150,7 +150,7 @@ TEST(BondSwitch, TopologicalRejections) {
 }
 
 TEST(StoneWales, SingleSwitchEnergyMatchesEsw) {
-  // 24 x 24 primitive cells: 48 levels of 24 atoms. physics.md: E_SW = 0.726 (full relaxation).
+  // 24 x 24 primitive cells: 48 levels of 24 atoms. docs/crn.md: E_SW = 0.726 at full relaxation.
   const Model model;
   SwitchNetwork net(make_honeycomb({.width = 48, .length = 24, .periodic_y = true}));
   CrnOptions o;

@@ -1,5 +1,5 @@
 // Elastic constants and wave speeds: the Rayleigh solver, the honeycomb closed forms against
-// physics.md section 2, and relaxed-strain measurements on honeycomb tori against both.
+// docs/model.md (Elastic constants and the Rayleigh speed), and relaxed-strain measurements on honeycomb tori against both.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -38,7 +38,7 @@ TEST(Rayleigh, KnownRootAndUnsquaredEquation) {
   EXPECT_THROW(rayleigh_ratio(1.0), InputError);
 }
 
-// physics.md section 2 table (m = k_r = 1, a = 4), to the printed digits.
+// docs/model.md "Elastic constants" closed forms (m = k_r = 1, a = 4), to the printed digits.
 TEST(Honeycomb, ClosedFormsMatchTable) {
   struct Row { double k_theta, mu, c_l, c_t, c_R, ratio, nu; };
   for (const Row& row : {Row{0.25, 0.03793, 2.6054, 0.8879, 0.8407, 0.9469, 0.768},

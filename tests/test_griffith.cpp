@@ -1,4 +1,4 @@
-// Griffith displacement of honeycomb strips (physics.md section 3): min-cut bond density, the
+// Griffith displacement of honeycomb strips (docs/model.md, Griffith displacement): min-cut bond density, the
 // relaxed strip stiffness against the continuum, Delta_G (total grip displacement) at 82 and
 // 162 levels.
 #include <gtest/gtest.h>

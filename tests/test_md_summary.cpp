@@ -1,6 +1,6 @@
 // Crack measurements of real fracture runs, read back from the run file: a crack running at
 // 3 Delta_G in a honeycomb strip goes straight along the zigzag midline, so dL/dt = 0.722 v
-// (physics.md section 4), and a driven start cuts the midline bonds on its schedule, after
+// (docs/model.md, Crack measurements), and a driven start cuts the midline bonds on its schedule, after
 // which a crack at Delta_G stops.
 #include <gtest/gtest.h>
 

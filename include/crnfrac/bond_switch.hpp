@@ -1,6 +1,6 @@
 #pragma once
 // The topology of a 3-coordinated network on a torus as a planar map, kept up to date under
-// Stone-Wales bond transpositions (physics.md section 6): neighbours of every atom in
+// Stone-Wales bond transpositions (docs/crn.md, Algorithm): neighbours of every atom in
 // counter-clockwise order (the rotation system) and the rings (faces) it defines, with the ring
 // of every half-edge, so that checking and applying a switch costs O(ring size), not O(N).
 #include <array>
@@ -54,7 +54,7 @@ public:
   const std::vector<std::int64_t>& histogram() const { return histogram_; }
   bool rings_adjacent(std::int32_t r1, std::int32_t r2) const;
 
-  // Topological checks of physics.md section 6 for the switch of the bond atom -> neighbours(atom)[slot].
+  // Topological checks (docs/crn.md, Algorithm) for the switch of the bond atom -> neighbours(atom)[slot].
   SwitchVerdict check(std::int32_t atom, int slot, bool left, const SwitchRules& rules, Switch& out) const;
   // Applies a switch that passed check(): neighbours and the four changed rings. Positions untouched.
   void apply(const Switch& s);

@@ -1,5 +1,5 @@
 #pragma once
-// Crack measurements of physics.md section 4, computed from when each bond broke: the main-crack
+// Crack measurements (docs/model.md, Crack measurements), computed from when each bond broke: the main-crack
 // tip x_tip(t) (the furthest broken bond connected to the seed), its steady velocity, the
 // fracture-surface length L(t) = eps * (bonds broken since t = 0) and its smoothed rate, and the
 // branches off the main crack path. Everything is in reference (unstrained) coordinates.
@@ -82,7 +82,7 @@ struct SmoothedRate {
 };
 SmoothedRate smoothed_rate(std::span<const double> time, std::span<const double> value, double window, double t0, double t1);
 
-// The conducting layer during the run (physics.md section 5): from R(t) (uniform samples) the
+// The conducting layer during the run (docs/model.md, The resistor grid): from R(t) (uniform samples) the
 // conductance crack length l_R(t) = width (1 - R0 / R(t)), the crack length that a straight cut
 // from one end of a layer of this width would need to give the conductance 1/R (0 while intact,
 // the width once the layer is cut through), its rate smoothed as dL/dt, and that rate's mean and

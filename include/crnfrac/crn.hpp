@@ -1,7 +1,7 @@
 #pragma once
 // 2D Wooten-Winer-Weaire continuous random networks: Stone-Wales bond switching on a honeycomb
-// torus with local relaxation, Metropolis acceptance and an annealing schedule (physics.md
-// section 6; docs/crn.md). Serial and deterministic: same options and seed, same network.
+// torus with local relaxation, Metropolis acceptance and an annealing schedule (docs/crn.md,
+// Algorithm). Serial and deterministic: same options and seed, same network.
 #include <cstdint>
 #include <functional>
 #include <string>

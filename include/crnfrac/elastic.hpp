@@ -1,6 +1,6 @@
 #pragma once
 // Elastic constants and sound speeds: measured on any periodic network by relaxed small strains,
-// and in closed form for the honeycomb (physics.md section 2).
+// and in closed form for the honeycomb (docs/model.md, Elastic constants and the Rayleigh speed).
 #include "crnfrac/forces.hpp"
 #include "crnfrac/relax.hpp"
 

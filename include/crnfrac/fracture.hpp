@@ -1,5 +1,5 @@
 #pragma once
-// The fracture run (physics.md section 1, docs/fracture.md): a TOML deck of flat keys, each
+// The fracture run (docs/model.md, Loading and starts; keys in docs/fracture.md): a TOML deck of flat keys, each
 // overridable with --set key=value; loading (affine strain, seed crack, static relaxation with
 // breaking off); the MD loop with observables, snapshots, checkpoints, progress and a timing table.
 #include <mpi.h>

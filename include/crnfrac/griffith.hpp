@@ -1,5 +1,5 @@
 #pragma once
-// The Griffith displacement Delta_G of a gripped strip (physics.md section 3). Delta is the
+// The Griffith displacement Delta_G of a gripped strip (docs/model.md, Griffith displacement). Delta is the
 // TOTAL relative displacement of the two grips throughout crnfrac.
 #include "crnfrac/elastic.hpp"
 

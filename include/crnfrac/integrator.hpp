@@ -4,7 +4,7 @@
 // step, completed inside the next force evaluation once the atoms that need no ghost are done);
 // the break check runs at the start of the next force evaluation, i.e. on the updated positions. Grip atoms
 // (and any other frozen atom) keep their positions and zero velocity. The loading helpers act on
-// the global network before the run starts (physics.md section 1, "Strip geometry").
+// the global network before the run starts (docs/model.md, Loading and starts).
 #include <mpi.h>
 
 #include <cstdint>

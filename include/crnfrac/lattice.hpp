@@ -17,7 +17,7 @@ struct HoneycombSpec {
   double a = 4.0;           // bond length
 };
 
-// Throws InputError for sizes the lattice cannot close up with (see docs/samples.md).
+// Throws InputError for sizes the lattice cannot close up with (docs/file-format.md, Sample files).
 void validate(const HoneycombSpec& spec);
 
 // Atoms are numbered level by level from the bottom, left to right within a level. x is

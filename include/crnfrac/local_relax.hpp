@@ -30,7 +30,7 @@ double local_energy(const LocalTerms& terms, std::span<const Vec2> x, const Box&
 struct FireOptions {
   double force_tolerance = 1e-3;  // converged when max |F| over free atoms is below
   int max_steps = 2000;
-  double dt_start = 0.1, dt_max = 0.8;  // stable MD step is < 2/omega_max ~ 1 (physics.md 1)
+  double dt_start = 0.1, dt_max = 0.8;  // stable MD step is < 2/omega_max ~ 1 (docs/model.md, Time integration)
   // Barkema-Mousseau early stop: give up once the estimated lower bound of the relaxed energy,
   // E - |F|^2 / (2 k_soft), is above `give_up_above` (checked every `check_every` steps).
   double give_up_above = 1e300;

@@ -10,7 +10,7 @@ namespace crnfrac {
 // Before MPI_Init: defaults for Open MPI's shared-memory transport that suit the halo exchange,
 // where the user has not set them. Halo messages of 4-32 KB every 0.1-0.2 ms go eagerly (copied
 // through shared memory) instead of by rendezvous with a process_vm_readv per message, which
-// cost about 10 us per exchange on a 2-core VM, 5% of a step (docs/fracture.md, Speed).
+// cost about 10 us per exchange on a 2-core VM, 5% of a step (docs/dev/2026-12-optimisation-rounds.md, round 5).
 void set_mpi_transport_defaults();
 
 int mpi_rank(MPI_Comm comm = MPI_COMM_WORLD);

@@ -1,5 +1,5 @@
 #pragma once
-// Electrical resistance of a conducting layer glued to the sample (physics.md section 5): a square
+// Electrical resistance of a conducting layer glued to the sample (docs/model.md, The resistor grid): a square
 // resistor grid in reference coordinates, unit conductance per edge, bus bars V = 1 on the top row
 // and V = 0 on the bottom row. Every grid edge that crosses a crack segment (one per broken bond) is
 // removed; the Laplace problem is solved with PETSc (DMDA + KSP) on the ranks of a communicator and

@@ -1,6 +1,6 @@
 #pragma once
 // Ring (face) statistics of a 2D network from its planar embedding: the quality measures of a
-// continuous random network (physics.md section 7).
+// continuous random network (docs/crn.md, Ring analysis).
 #include <array>
 #include <cstdint>
 #include <map>

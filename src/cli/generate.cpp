@@ -22,7 +22,7 @@ struct GenerateOptions {
   double checkpoint_seconds = 300.0, progress_seconds = 10.0;
 };
 
-// Quality figures of the torus, keyed for /parameters (physics.md section 7).
+// Quality figures of the torus, keyed for /parameters (docs/crn.md, Measured quality).
 void add_quality(Parameters& p, const RingStatistics& s) {
   for (const auto& [n, count] : s.count) p[fmt::format("P{}", n)] = s.fraction(n);
   p["ring_mean"] = s.mean;

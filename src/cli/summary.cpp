@@ -1,5 +1,5 @@
-// crnfrac summary: the crack measurements of a finished fracture run (physics.md section 4,
-// docs/fracture.md "Crack measurements").
+// crnfrac summary: the crack measurements of a finished fracture run (docs/model.md, Crack measurements;
+// options in docs/fracture.md).
 #include <cmath>
 #include <optional>
 

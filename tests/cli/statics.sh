@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # crnfrac elastic and griffith end to end on honeycombs: the measured constants match the closed
-# forms (physics.md section 2), Delta_G (total grip displacement) of the 82-level strip is 9.186
+# forms (docs/model.md, Elastic constants), Delta_G (total grip displacement) of the 82-level strip is 9.186
 # with the continuum value within 1%, the strained Rayleigh speed (--strain-yy) is the closed-form
 # c_R at zero strain and larger when stretched, and the moduli source rules of `griffith` hold.
 set -euo pipefail
