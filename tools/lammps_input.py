@@ -1,5 +1,5 @@
 """LAMMPS side of crnfrac's cross-checks: input scripts for the paper's model, data-file
-perturbation and the readers for LAMMPS output. Used by tools/lammps-compare; the MD script
+perturbation and the readers for LAMMPS output. Used by tools/dev/lammps-compare; the MD script
 (md_commands) is the starting point of a LAMMPS speed benchmark on the same network.
 
 Conventions (docs/lammps.md): crnfrac's energy 1/2 k_r (r - a)^2 per bond and
@@ -7,7 +7,7 @@ Conventions (docs/lammps.md): crnfrac's energy 1/2 k_r (r - a)^2 per bond and
 angle_style cosine/squared with K = k_r/2 and K = k_theta/2 (LAMMPS has no factor 1/2).
 LAMMPS's harmonic bond never breaks: compare only while every bond is shorter than eps.
 
-Run as a script for the pieces tools/lammps-compare needs:
+Run as a script for the pieces tools/dev/lammps-compare needs:
   lammps_input.py perturb IN.data OUT.data --sigma S --seed N --max-length L
   lammps_input.py energy-script DATA --k-r X --k-theta X --a X --dump FILE [--write-data F] > in.lmp
   lammps_input.py md-script DATA --dt DT --steps N [--grip-speed V] [--temperature T] > in.md
@@ -18,6 +18,8 @@ import json
 import sys
 
 import numpy as np
+
+from crnfrac_tools import minimum_image
 
 
 def read_boundary(data_path):
@@ -155,10 +157,7 @@ class DataFile:
 
     def bond_lengths(self, position=None):
         p = self.position if position is None else position
-        d = p[self.bonds[:, 1]] - p[self.bonds[:, 0]]
-        for axis in range(2):
-            if self.periodic[axis]:
-                d[:, axis] -= self.length[axis] * np.round(d[:, axis] / self.length[axis])
+        d = minimum_image(p[self.bonds[:, 1]] - p[self.bonds[:, 0]], self.length, self.periodic)
         return np.hypot(d[:, 0], d[:, 1])
 
     def write_positions(self, path, position):

@@ -5,7 +5,7 @@
 # from the built-in honeycomb torus and from a torus given by the deck key 'torus', and a run file
 # without it summarises as unknown (null), never NaN; bad input (not a run file, no seed, a window shorter than the transient, a
 # run cut short while the crack still ran) gives one "crnfrac: error:" line and exit status 2;
-# tools/tip-bonds reads the arrested crack's tip.
+# tools/dev/tip-bonds reads the arrested crack's tip.
 set -euo pipefail
 : "${CRNFRAC:?set CRNFRAC to the crnfrac binary}"
 mpirun=(mpirun -n 2 --oversubscribe)
@@ -82,14 +82,14 @@ assert r["outcome"] == "arrested" and r["v_over_cR"] == 0 and r["dLdt_over_v"] i
 PY
 then echo "ok   arrested crack"; else fail "arrested crack"; cat arrested.json; fi
 
-# tools/tip-bonds on cracks driven 40 ahead at 0.5, 1 and 1.5 Delta_G, which all stop at the same
+# tools/dev/tip-bonds on cracks driven 40 ahead at 0.5, 1 and 1.5 Delta_G, which all stop at the same
 # tip: its bonds are intact (stretch below 1), and the static thresholds extrapolated linearly from
 # the three agree within 10%, falling slightly with the driving (the tip field stiffens).
 for ratio in 0.5 1.5; do
   "${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" --set delta_ratio=$ratio --set steps=5000 --set drive_speed=1 \
     --set drive_length=40 -o arrested$ratio.h5 2>/dev/null >/dev/null
 done
-if "$CRNFRAC_SOURCE_DIR/tools/tip-bonds" arrested0.5.h5 arrested.h5 arrested1.5.h5 >tip.txt && $py - tip.txt <<'PY'
+if "$CRNFRAC_SOURCE_DIR/tools/dev/tip-bonds" arrested0.5.h5 arrested.h5 arrested1.5.h5 >tip.txt && $py - tip.txt <<'PY'
 import re, sys
 lines = open(sys.argv[1]).read().splitlines()
 assert len(lines) == 3, lines

@@ -1,0 +1,84 @@
+"""Pieces every crnfrac Python tool shares, so each has one home: reading samples and run files
+(the only code that knows the run file's frame layout: docs/file-format.md), the minimum image,
+the grip midline (as the C++ grip_rows in include/crnfrac/strip.hpp) and running crnfrac with the
+environment Open MPI needs as root.
+
+Scripts in tools/ import it directly; scripts in tools/dev/ put tools/ on sys.path first."""
+import os
+import subprocess
+from collections import namedtuple
+
+import numpy as np
+
+TOOLS = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(TOOLS)
+# Open MPI refuses to run as root without these (harmless otherwise).
+MPI_ENV = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
+
+
+def default_binary():
+    """$CRNFRAC, else build/crnfrac of this checkout ($CRNFRAC_BUILD/crnfrac if set)."""
+    return os.environ.get("CRNFRAC", os.path.join(os.environ.get("CRNFRAC_BUILD", os.path.join(ROOT, "build")), "crnfrac"))
+
+
+def run_crnfrac(binary, *words, ranks=1, cwd=None, nice=False):
+    """Runs `binary words...` (under mpirun -n ranks if ranks > 1, under nice if asked) with the MPI
+    root environment; returns the CompletedProcess with its stdout and stderr as text."""
+    cmd = (["nice"] if nice else []) + ([] if ranks == 1 else ["mpirun", "-n", str(ranks), "--oversubscribe"])
+    return subprocess.run(cmd + [binary, *map(str, words)], cwd=cwd, env=MPI_ENV, capture_output=True, text=True)
+
+
+def minimum_image(d, edges, periodic):
+    """Separations d [n][2] (modified in place and returned) folded into the box along its periodic axes."""
+    for k in range(2):
+        if periodic[k] and edges[k] > 0:
+            d[:, k] -= edges[k] * np.round(d[:, k] / edges[k])
+    return d
+
+
+def grip_midline(position, grip):
+    """(y_mid, W) of a strip: W = mean y of the top-grip atoms (grip +1) - mean y of the bottom-grip
+    atoms (grip -1), y_mid halfway; ValueError if a grip row is missing."""
+    bottom, top = position[grip == -1, 1], position[grip == 1, 1]
+    if len(bottom) == 0 or len(top) == 0:
+        raise ValueError("the sample has no bottom or no top grip row")
+    y_bottom, y_top = bottom.mean(), top.mean()
+    return 0.5 * (y_bottom + y_top), y_top - y_bottom
+
+
+def _boundary(group):
+    return [(b.decode() if isinstance(b, bytes) else str(b)) == "periodic" for b in group.attrs["boundary"]]
+
+
+Sample = namedtuple("Sample", "position bonds grip edges periodic")
+
+
+def read_sample(f):
+    """The network of an open sample file (or the reference strip of a run file)."""
+    group = "/particles/reference" if "/particles/reference" in f else "/particles/network"
+    position = f[f"{group}/position"][...]
+    grip_path = f"{group}/grip"
+    grip = f[grip_path][...] if grip_path in f else np.zeros(len(position), np.int8)
+    return Sample(position, f["/connectivity/bonds"][...].astype(np.int64), grip, f[f"{group}/box/edges"][...],
+                  _boundary(f[f"{group}/box"]))
+
+
+Frame = namedtuple("Frame", "step time position broken")
+
+
+def frame_count(f):
+    """Number of frames of an open run file."""
+    return f["/particles/network/position/value"].shape[0]
+
+
+def read_frame(f, index):
+    """Frame `index` (negative: from the end) of an open run file: its step, time, positions
+    [N][2] and broken flags [M] (bool). The one place that knows how frames are stored."""
+    position = f["/particles/network/position"]
+    return Frame(int(position["step"][index]), float(position["time"][index]), position["value"][index],
+                 f["/connectivity/broken/value"][index].astype(bool))
+
+
+def run_box(f):
+    """(edges, periodic) of the strip the run's frames live in."""
+    return f["/particles/network/box/edges"][...], _boundary(f["/particles/network/box"])
