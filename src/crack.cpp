@@ -9,8 +9,10 @@
 #include <queue>
 #include <unordered_map>
 
+#include "crnfrac/disjoint_sets.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/rings.hpp"
+#include "crnfrac/strip.hpp"
 
 namespace crnfrac {
 
@@ -47,14 +49,13 @@ namespace {
 
 // Broken bonds linked when they share a closed ring: a crack runs through the rings it opens,
 // breaking two (or more) bonds of each, so this follows a meandering crack of any shape. A
-// union-find keeps the clusters with their furthest-forward member.
+// union-find (DisjointSets) keeps the clusters with their furthest-forward member.
 class CrackGraph {
 public:
-  CrackGraph(const Network& net, std::vector<Vec2> midpoint) : mid_(std::move(midpoint)) {
+  CrackGraph(const Network& net, std::vector<Vec2> midpoint) : mid_(std::move(midpoint)), sets_(mid_.size()) {
     const std::size_t m = mid_.size();
-    parent_.resize(m);
-    std::iota(parent_.begin(), parent_.end(), 0);
-    front_ = parent_;
+    front_.resize(m);
+    std::iota(front_.begin(), front_.end(), 0);
     seeded_.assign(m, 0);
     added_.assign(m, 0);
     bond_rings_.assign(m, {-1, -1});
@@ -96,26 +97,21 @@ public:
     return out;
   }
 
-  std::int32_t find(std::int32_t b) {
-    while (parent_[b] != b) b = parent_[b] = parent_[parent_[b]];
-    return b;
-  }
-  bool seeded(std::int32_t b) { return seeded_[find(b)] != 0; }
-  std::int32_t front(std::int32_t b) { return front_[find(b)]; }
+  bool seeded(std::int32_t b) { return seeded_[sets_.find(b)] != 0; }
+  std::int32_t front(std::int32_t b) { return front_[sets_.find(b)]; }
   const Vec2& midpoint(std::int32_t b) const { return mid_[b]; }
 
 private:
   void unite(std::int32_t a, std::int32_t b) {
-    a = find(a), b = find(b);
-    if (a == b) return;
-    if (a > b) std::swap(a, b);  // deterministic root: the lower bond index
-    parent_[b] = a;
-    seeded_[a] = seeded_[a] || seeded_[b];
-    if (mid_[front_[b]].x > mid_[front_[a]].x) front_[a] = front_[b];
+    const auto [root, absorbed] = sets_.unite(a, b);
+    if (root == absorbed) return;
+    seeded_[root] = seeded_[root] || seeded_[absorbed];
+    if (mid_[front_[absorbed]].x > mid_[front_[root]].x) front_[root] = front_[absorbed];
   }
 
   std::vector<Vec2> mid_;
-  std::vector<std::int32_t> parent_, front_;
+  DisjointSets<std::int32_t> sets_;
+  std::vector<std::int32_t> front_;
   std::vector<std::uint8_t> seeded_, added_;
   std::vector<std::array<std::int32_t, 2>> bond_rings_;
   std::vector<std::vector<std::int32_t>> ring_bonds_;
@@ -217,46 +213,46 @@ ResistanceReport measure_resistance(std::span<const double> time, std::span<cons
   return rep;
 }
 
-CrackReport measure_crack(const Network& net, std::span<const double> break_time, std::span<const std::uint8_t> seed,
-                          double t_end, const CrackOptions& opt) {
-  const std::size_t m = net.bond_count();
-  if (break_time.size() != m || seed.size() != m)
-    throw InputError(fmt::format("crack measurement: {} break times and {} seed flags for {} bonds", break_time.size(),
-                                 seed.size(), m));
-  CrackReport rep;
-  // Grip rows fix the strip's midline and width; without grips use the atoms' extent.
-  double top = 0, bottom = 0, y_lo = INFINITY, y_hi = -INFINITY, x_hi = -INFINITY;
-  int n_top = 0, n_bottom = 0;
-  for (std::size_t i = 0; i < net.atom_count(); ++i) {
-    const Vec2 p = net.position[i];
-    y_lo = std::min(y_lo, p.y), y_hi = std::max(y_hi, p.y), x_hi = std::max(x_hi, p.x);
-    if (!net.grip.empty() && net.grip[i] == Grip::top) top += p.y, ++n_top;
-    if (!net.grip.empty() && net.grip[i] == Grip::bottom) bottom += p.y, ++n_bottom;
-  }
-  const double y_top = n_top ? top / n_top : y_hi, y_bottom = n_bottom ? bottom / n_bottom : y_lo;
+namespace {
+
+// The strip's frame: W and y_mid from the grip rows (without grips, the atoms' extent in y) and
+// the end of the sample in x.
+void strip_frame(const Network& net, CrackReport& rep) {
+  double y_lo = INFINITY, y_hi = -INFINITY, x_hi = -INFINITY;
+  for (const Vec2& p : net.position) y_lo = std::min(y_lo, p.y), y_hi = std::max(y_hi, p.y), x_hi = std::max(x_hi, p.x);
+  const GripRows rows = grip_rows(net);
+  const double y_top = rows.top_atoms ? rows.top : y_hi, y_bottom = rows.bottom_atoms ? rows.bottom : y_lo;
   rep.W = y_top - y_bottom;
   rep.y_mid = 0.5 * (y_top + y_bottom);
   rep.x_end = net.box.periodic[0] ? net.box.length.x : x_hi;
-  const double transient = opt.transient_length >= 0 ? opt.transient_length : rep.W;
-  const double margin = opt.end_margin >= 0 ? opt.end_margin : rep.W / 4;
+}
 
-  CrackGraph graph(net, bond_midpoints(net));
+// The seed bonds, and the other broken bonds in the order they broke.
+struct BreakEvents {
   std::vector<std::int32_t> seeds, events;
-  for (std::size_t b = 0; b < m; ++b) {
-    if (seed[b]) seeds.push_back(static_cast<std::int32_t>(b));
-    else if (break_time[b] != kIntact) events.push_back(static_cast<std::int32_t>(b));
+};
+BreakEvents break_events(std::span<const double> break_time, std::span<const std::uint8_t> seed) {
+  BreakEvents out;
+  for (std::size_t b = 0; b < seed.size(); ++b) {
+    if (seed[b]) out.seeds.push_back(static_cast<std::int32_t>(b));
+    else if (break_time[b] != kIntact) out.events.push_back(static_cast<std::int32_t>(b));
   }
-  if (seeds.empty()) throw InputError("crack measurement: the run has no seed crack");
-  std::stable_sort(events.begin(), events.end(), [&](auto a, auto b) { return break_time[a] < break_time[b]; });
-  for (std::int32_t b : seeds) graph.add(b, true);
-  rep.x_seed_tip = graph.midpoint(graph.front(seeds.front())).x;
-  for (std::int32_t b : seeds) rep.x_seed_tip = std::max(rep.x_seed_tip, graph.midpoint(b).x);
+  if (out.seeds.empty()) throw InputError("crack measurement: the run has no seed crack");
+  std::stable_sort(out.events.begin(), out.events.end(), [&](auto a, auto b) { return break_time[a] < break_time[b]; });
+  return out;
+}
 
-  // The run stops when any broken bond reaches the end zone (the engine's tip is the furthest
-  // broken bond): a crack whose damage ahead of the main tip got there has run through.
+// Adds the breaks to the graph in time order and records the main-crack tip (rep.tip) and the
+// damage front (the furthest broken bond) each time they move forward.
+std::vector<TipPoint> trace_tip(CrackGraph& graph, const BreakEvents& breaks, std::span<const double> break_time,
+                                CrackReport& rep) {
+  for (std::int32_t b : breaks.seeds) graph.add(b, true);
+  rep.x_seed_tip = graph.midpoint(graph.front(breaks.seeds.front())).x;
+  for (std::int32_t b : breaks.seeds) rep.x_seed_tip = std::max(rep.x_seed_tip, graph.midpoint(b).x);
+
   double tip_x = rep.x_seed_tip, damage_x = rep.x_seed_tip;
-  std::vector<TipPoint> front;  // the damage front (furthest broken bond), each time it moves
-  for (std::int32_t b : events) {
+  std::vector<TipPoint> front;
+  for (std::int32_t b : breaks.events) {
     if (graph.midpoint(b).x > damage_x) {
       damage_x = graph.midpoint(b).x;
       front.push_back({break_time[b], damage_x, graph.midpoint(b).y});
@@ -269,21 +265,29 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
       rep.tip.push_back({break_time[b], tip_x, graph.midpoint(f).y});
     }
   }
-
   rep.tip_x_final = tip_x;
   rep.t_last_advance = rep.tip.empty() ? 0.0 : rep.tip.back().t;
+  return front;
+}
+
+// The steady window and v: a linear fit of the tip's advances past the start-up transient and
+// short of the end zone; an arrested crack gets v = 0 and the window [0, t_last_advance].
+// Returns whether any broken bond reached the end zone (the run's stop rule).
+bool fit_velocity(const std::vector<TipPoint>& front, double transient, double margin, double t_end,
+                  const CrackOptions& opt, CrackReport& rep) {
   const double window_from = rep.x_seed_tip + transient, window_to = rep.x_end - margin;
   if (window_from >= window_to)
     throw InputError(fmt::format("crack measurement: the sample is too short: the steady window would start at x = {:.4g} "
                                  "(seed tip {:.4g} + transient {:.4g}) but the end zone starts at x = {:.4g}",
                                  window_from, rep.x_seed_tip, transient, window_to));
+  const double damage_x = front.empty() ? rep.x_seed_tip : front.back().x;
   const bool reached_end = damage_x >= window_to;
   const double still = t_end - rep.t_last_advance;
   const bool arrested = !reached_end && (still > opt.arrest_fraction * t_end || (opt.arrest_time > 0 && still >= opt.arrest_time));
 
-  // Steady window: past the start-up transient, short of the end zone. If the main tip jumped
-  // across it (it linked up with damage ahead: a macro-branched CRN crack), the damage front
-  // gives v instead (docs/model.md, Crack measurements: branches lag, so it is the tip where it differs).
+  // If the main tip jumped across the window (it linked up with damage ahead: a macro-branched
+  // CRN crack), the damage front gives v instead (docs/model.md, Crack measurements: branches
+  // lag, so it is the tip where it differs).
   std::vector<double> ts, xs;
   auto in_window = [&](const std::vector<TipPoint>& points) {
     ts.clear(), xs.clear();
@@ -296,11 +300,11 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
     rep.v_from_damage_front = true;
   }
   if (arrested) {
-    rep.window_t0 = 0, rep.window_t1 = rep.t_last_advance, rep.window_x0 = rep.x_seed_tip, rep.window_x1 = tip_x;
+    rep.window_t0 = 0, rep.window_t1 = rep.t_last_advance, rep.window_x0 = rep.x_seed_tip, rep.window_x1 = rep.tip_x_final;
   } else if (!reached_end) {
     throw InputError(fmt::format("crack measurement: the crack was still advancing (tip x = {:.4g} at t = {:.4g}) when the "
-                                 "run ended at t = {:.4g}, short of the end zone x = {:.4g}: run more steps", tip_x,
-                                 rep.t_last_advance, t_end, window_to));
+                                 "run ended at t = {:.4g}, short of the end zone x = {:.4g}: run more steps",
+                                 rep.tip_x_final, rep.t_last_advance, t_end, window_to));
   } else if (ts.size() < 5) {
     throw InputError(fmt::format("crack measurement: the steady window (tip between x = {:.4g} and {:.4g}) holds {} "
                                  "advances of the tip, fewer than 5: the sample is too short for a transient of {:.4g}", window_from,
@@ -311,12 +315,19 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
     rep.window_t0 = ts.front(), rep.window_t1 = ts.back(), rep.window_x0 = xs.front(), rep.window_x1 = xs.back();
     rep.window_points = static_cast<int>(ts.size());
   }
+  return reached_end;
+}
 
-  // L(t) = eps * broken bonds since t = 0, and its rate from a moving linear regression.
+// L(t) = eps * broken bonds since t = 0 on a grid of 1001 times, its rate from a moving linear
+// regression, and the main tip's velocity oscillation with the same smoothing (docs/model.md,
+// Crack measurements: dL/dt oscillates with branching, v much less).
+void surface_length(const BreakEvents& breaks, std::span<const double> break_time, double t_end, const CrackOptions& opt,
+                    CrackReport& rep) {
   const int grid = 1000;
   rep.dt_grid = t_end / grid;
   const double tau = opt.smoothing_time > 0 ? opt.smoothing_time : rep.v > 0 ? 5 * opt.a / rep.v : 0.05 * t_end;
   for (int k = 0; k <= grid; ++k) rep.time.push_back(k * rep.dt_grid);
+  const auto& events = breaks.events;
   rep.length = step_function(
       rep.time, events.size(), [&](std::size_t i) { return break_time[events[i]]; },
       [&](std::size_t i) { return opt.eps * static_cast<double>(i + 1); }, 0.0);
@@ -325,31 +336,38 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   rep.length_rate = std::move(rate.rate);
   rep.length_rate_mean = rate.mean;
   rep.length_rate_rms = rate.rms;
-  // The main-crack tip on the same grid and with the same smoothing: the oscillation of v to set
-  // beside that of dL/dt (docs/model.md, Crack measurements: dL/dt oscillates with branching, v much less).
   const std::vector<double> tip_on_grid = step_function(
       rep.time, rep.tip.size(), [&](std::size_t i) { return rep.tip[i].t; }, [&](std::size_t i) { return rep.tip[i].x; },
       rep.x_seed_tip);
   rep.tip_rate_rms = smoothed_rate(rep.time, tip_on_grid, tau, rep.window_t0, rep.window_t1).rms;
+}
 
-  // Main path from the seed tip to the tip; the rest of the broken bonds form the branches.
-  std::vector<std::uint8_t> broken(m, 0), on_path(m, 0);
-  for (std::int32_t b : seeds) broken[b] = 1;
-  for (std::int32_t b : events) broken[b] = 1;
+// The main path from the seed to the tip (flags per bond), with the counts of broken bonds on it
+// and off the midline.
+std::vector<std::uint8_t> main_path(CrackGraph& graph, const BreakEvents& breaks,
+                                    const std::vector<std::uint8_t>& broken, const CrackOptions& opt, CrackReport& rep) {
+  std::vector<std::uint8_t> on_path(broken.size(), 0);
   // The seed may fall into several clusters (its end bonds can lie on open rings only).
-  std::int32_t tip_bond = graph.front(seeds.front());
-  for (std::int32_t b : seeds)
+  std::int32_t tip_bond = graph.front(breaks.seeds.front());
+  for (std::int32_t b : breaks.seeds)
     if (graph.midpoint(graph.front(b)).x > graph.midpoint(tip_bond).x) tip_bond = graph.front(b);
-  for (std::int32_t b : shortest_path(graph, seeds, tip_bond, broken)) on_path[b] = 1;
-  for (std::int32_t b : seeds) on_path[b] = 1;
-  rep.broken_total = static_cast<int>(events.size());
-  for (std::int32_t b : events) {
+  for (std::int32_t b : shortest_path(graph, breaks.seeds, tip_bond, broken)) on_path[b] = 1;
+  for (std::int32_t b : breaks.seeds) on_path[b] = 1;
+  rep.broken_total = static_cast<int>(breaks.events.size());
+  for (std::int32_t b : breaks.events) {
     rep.main_path_bonds += on_path[b];
     rep.broken_off_midline += std::abs(graph.midpoint(b).y - rep.y_mid) > opt.off_midline_distance;
   }
+  return on_path;
+}
 
-  std::vector<std::uint8_t> done(m, 0);
-  for (std::int32_t start : events) {
+// The broken bonds off the main path, grouped into linked clusters, longest first.
+std::vector<Branch> branches(const CrackGraph& graph, const BreakEvents& breaks, const std::vector<std::uint8_t>& broken,
+                             const std::vector<std::uint8_t>& on_path, double margin, const CrackOptions& opt,
+                             double x_end) {
+  std::vector<Branch> out;
+  std::vector<std::uint8_t> done(broken.size(), 0);
+  for (std::int32_t start : breaks.events) {
     if (on_path[start] || done[start]) continue;
     Branch br{0, INFINITY, -INFINITY, 0, false};
     std::vector<std::int32_t> stack{start};
@@ -364,14 +382,40 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
     }
     br.length = opt.eps * br.bonds;
     // A macro-branch runs alongside the main crack into the end zone, not a few bonds there.
-    br.reaches_end = br.x_max >= rep.x_end - margin && br.x_max - br.x_min >= margin;
-    rep.branches.push_back(br);
+    br.reaches_end = br.x_max >= x_end - margin && br.x_max - br.x_min >= margin;
+    out.push_back(br);
   }
-  std::stable_sort(rep.branches.begin(), rep.branches.end(), [](const Branch& a, const Branch& b) { return a.bonds > b.bonds; });
+  std::stable_sort(out.begin(), out.end(), [](const Branch& a, const Branch& b) { return a.bonds > b.bonds; });
+  return out;
+}
 
-  const bool through = reached_end;
+}  // namespace
+
+CrackReport measure_crack(const Network& net, std::span<const double> break_time, std::span<const std::uint8_t> seed,
+                          double t_end, const CrackOptions& opt) {
+  const std::size_t m = net.bond_count();
+  if (break_time.size() != m || seed.size() != m)
+    throw InputError(fmt::format("crack measurement: {} break times and {} seed flags for {} bonds", break_time.size(),
+                                 seed.size(), m));
+  CrackReport rep;
+  strip_frame(net, rep);
+  const double transient = opt.transient_length >= 0 ? opt.transient_length : rep.W;
+  const double margin = opt.end_margin >= 0 ? opt.end_margin : rep.W / 4;
+
+  CrackGraph graph(net, bond_midpoints(net));
+  const BreakEvents breaks = break_events(break_time, seed);
+  const std::vector<TipPoint> front = trace_tip(graph, breaks, break_time, rep);
+  const bool reached_end = fit_velocity(front, transient, margin, t_end, opt, rep);
+  surface_length(breaks, break_time, t_end, opt, rep);
+
+  std::vector<std::uint8_t> broken(m, 0);
+  for (std::int32_t b : breaks.seeds) broken[b] = 1;
+  for (std::int32_t b : breaks.events) broken[b] = 1;
+  const std::vector<std::uint8_t> on_path = main_path(graph, breaks, broken, opt, rep);
+  rep.branches = branches(graph, breaks, broken, on_path, margin, opt, rep.x_end);
+
   const bool macro = std::any_of(rep.branches.begin(), rep.branches.end(), [](const Branch& b) { return b.reaches_end; });
-  rep.outcome = macro ? CrackOutcome::branched : through ? CrackOutcome::through : CrackOutcome::arrested;
+  rep.outcome = macro ? CrackOutcome::branched : reached_end ? CrackOutcome::through : CrackOutcome::arrested;
   return rep;
 }
 

@@ -7,7 +7,7 @@
 #include <numbers>
 
 #include "crnfrac/error.hpp"
-#include "crnfrac/integrator.hpp"
+#include "crnfrac/strip.hpp"
 #include "crnfrac/relax.hpp"
 
 namespace crnfrac {

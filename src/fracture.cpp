@@ -14,6 +14,7 @@
 #include "crnfrac/relax.hpp"
 #include "crnfrac/resistance.hpp"
 #include "crnfrac/run_io.hpp"
+#include "crnfrac/strip.hpp"
 
 namespace crnfrac {
 

@@ -9,30 +9,18 @@
 
 #include "crnfrac/error.hpp"
 #include "crnfrac/relax.hpp"
+#include "crnfrac/strip.hpp"
 
 namespace crnfrac {
 
 namespace {
 
-struct GripLines {
-  double bottom = 0.0, top = 0.0;  // mean y of each grip's atoms
-  double width() const { return top - bottom; }
-  double mid() const { return 0.5 * (top + bottom); }
-};
-
-GripLines grip_lines(const Network& strip) {
+// The strip's grip rows, checked for what the Griffith calculation needs.
+GripRows grip_lines(const Network& strip) {
   if (strip.box.periodic[1]) throw InputError("Griffith strip: must not be periodic in y");
   if (!strip.box.periodic[0]) throw InputError("Griffith strip: must be periodic in x");
-  double sum[2] = {0.0, 0.0};
-  int count[2] = {0, 0};
-  for (std::size_t i = 0; i < strip.atom_count() && i < strip.grip.size(); ++i) {
-    if (strip.grip[i] == Grip::none) continue;
-    const int k = strip.grip[i] == Grip::top ? 1 : 0;
-    sum[k] += strip.position[i].y;
-    ++count[k];
-  }
-  if (count[0] == 0 || count[1] == 0) throw InputError("Griffith strip: needs atoms in both the bottom and the top grip");
-  GripLines g{sum[0] / count[0], sum[1] / count[1]};
+  const GripRows g = grip_rows(strip);
+  if (!g.complete()) throw InputError("Griffith strip: needs atoms in both the bottom and the top grip");
   if (!(g.width() > 0.0)) throw InputError("Griffith strip: the top grip must lie above the bottom grip");
   return g;
 }
@@ -87,7 +75,7 @@ int unit_max_flow(const Network& net, const std::vector<int>& side) {
 }  // namespace
 
 double cut_density(const Network& strip) {
-  const GripLines g = grip_lines(strip);
+  const GripRows g = grip_lines(strip);
   std::vector<int> side(strip.atom_count(), 0);
   for (std::size_t i = 0; i < strip.atom_count(); ++i) {
     const double y = strip.position[i].y;
@@ -98,7 +86,7 @@ double cut_density(const Network& strip) {
 }
 
 Griffith compute_griffith(const Network& strip, const Model& model, const ElasticConstants& moduli) {
-  const GripLines g = grip_lines(strip);
+  const GripRows g = grip_lines(strip);
   Griffith out;
   out.W = g.width();
   out.length = strip.box.length.x;
@@ -108,8 +96,7 @@ Griffith compute_griffith(const Network& strip, const Model& model, const Elasti
   // Grips held, interior relaxed, at total grip displacement Delta = 0 and +-delta; C is the
   // second difference of the relaxed energy, so a prestressed (CRN) strip works as well.
   const std::vector<Angle> angles = derive_angles(strip);
-  std::vector<std::uint8_t> frozen(strip.atom_count());
-  for (std::size_t i = 0; i < strip.atom_count(); ++i) frozen[i] = strip.grip[i] != Grip::none;
+  const std::vector<std::uint8_t> frozen = grip_mask(strip);
   RelaxOptions held;
   held.frozen = frozen;
   auto relaxed_energy = [&](double delta) {

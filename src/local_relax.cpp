@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "crnfrac/fire.hpp"
+
 namespace crnfrac {
 
 double local_energy(const LocalTerms& terms, std::span<const Vec2> x, const Box& box, const Model& model,
@@ -40,15 +42,13 @@ double local_energy(const LocalTerms& terms, std::span<const Vec2> x, const Box&
   return energy;
 }
 
-// FIRE (Bitzek et al. 2006) with unit masses and semi-implicit Euler steps.
+// FIRE (fire.hpp, without the FIRE 2.0 delay and half-step back) with unit masses and
+// semi-implicit Euler steps.
 FireResult fire_minimise(const LocalTerms& terms, std::span<Vec2> x, const Box& box, const Model& model,
                          const FireOptions& opt) {
-  constexpr double kAlphaStart = 0.1, kAlphaShrink = 0.99, kDtGrow = 1.1, kDtShrink = 0.5;
-  constexpr int kDelay = 5;
   const std::size_t nf = terms.free_count;
   std::vector<Vec2> f(terms.atoms.size()), v(nf);
-  double dt = opt.dt_start, alpha = kAlphaStart;
-  int since_negative = 0;
+  FireControl fire{.dt = opt.dt_start, .dt_max = opt.dt_max};
   FireResult out;
   for (out.steps = 0;; ++out.steps) {
     out.energy = local_energy(terms, x, box, model, f);
@@ -67,22 +67,14 @@ FireResult fire_minimise(const LocalTerms& terms, std::span<Vec2> x, const Box& 
       out.gave_up = true;
       break;
     }
-    if (power > 0.0) {
-      const double mix = alpha * std::sqrt(v2 / f2_sum);
+    if (power > 0.0) {  // mixed with this step's alpha, before the control updates it
+      const double alpha = fire.alpha, mix = fire.mix_weight(v2, f2_sum);
       for (std::size_t i = 0; i < nf; ++i) v[i] = (1.0 - alpha) * v[i] + mix * f[i];
-      if (++since_negative > kDelay) {
-        dt = std::min(dt * kDtGrow, opt.dt_max);
-        alpha *= kAlphaShrink;
-      }
-    } else {
-      std::fill(v.begin(), v.end(), Vec2{});
-      dt *= kDtShrink;
-      alpha = kAlphaStart;
-      since_negative = 0;
     }
+    if (!fire.update(power, out.steps)) std::fill(v.begin(), v.end(), Vec2{});
     for (std::size_t i = 0; i < nf; ++i) {
-      v[i] += dt * f[i];
-      x[i] += dt * v[i];
+      v[i] += fire.dt * f[i];
+      x[i] += fire.dt * v[i];
     }
   }
   return out;

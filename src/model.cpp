@@ -2,9 +2,17 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include "crnfrac/error.hpp"
 
 namespace crnfrac {
+
+double highest_mode_omega2(const Model& model) {
+  return (3.0 * model.k_r + 13.5 * model.k_theta / (model.a * model.a)) / model.mass;
+}
+
+double stable_dt(const Model& model, double eta) { return -eta + std::sqrt(eta * eta + 4.0 / highest_mode_omega2(model)); }
 
 void validate(const Model& m) {
   auto require = [](bool ok, const char* key, double value, const char* range) {

@@ -1,5 +1,4 @@
-// FIRE 2.0 (Bitzek et al., PRL 97, 170201 (2006); Guenole et al., Comput. Mater. Sci. 175,
-// 109584 (2020)) with semi-implicit Euler steps. The box, when relaxed, adds up to three
+// FIRE 2.0 (fire.hpp) with semi-implicit Euler steps. The box, when relaxed, adds up to three
 // degrees of freedom: eta = e * sqrt(area) for the strains e_xx, e_yy and the simple shear,
 // whose generalised forces -dE/d(eta) are virial components / sqrt(area). That scaling gives
 // the box modes a stiffness of order the elastic moduli, i.e. inside the atomic spectrum.
@@ -9,6 +8,8 @@
 #include <array>
 #include <cmath>
 #include <stdexcept>
+
+#include "crnfrac/fire.hpp"
 
 namespace crnfrac {
 
@@ -21,11 +22,7 @@ void deform(Network& net, const Deformation& F) {
 
 namespace {
 
-// FIRE 2.0 constants, as recommended in Guenole et al. (2020), Table 1.
-constexpr int kMinSteps = 5;         // N_min: steps with P > 0 before dt may grow
-constexpr int kDelaySteps = 20;      // no dt decrease in the first steps
-constexpr double kGrow = 1.1, kShrink = 0.5;
-constexpr double kAlphaStart = 0.1, kAlphaShrink = 0.99;
+constexpr int kDelaySteps = 20;  // FIRE 2.0: no dt decrease in the first steps
 
 enum BoxDof { kStrainXX, kStrainYY, kShear };
 
@@ -63,13 +60,12 @@ RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& m
     }
   };
 
-  // Time step from the honeycomb's highest phonon, omega^2 = (3 k_r + 13.5 k_theta / a^2) / m
-  // (docs/model.md, Time integration); dt_max stays below the symplectic-Euler limit 2 / omega.
-  const double omega_max = std::sqrt((3.0 * model.k_r + 13.5 * model.k_theta / (model.a * model.a)) / model.mass);
-  const double dt_max = 1.0 / omega_max, dt_min = 0.02 * dt_max;
+  // Time step from the honeycomb's highest phonon; dt_max stays below the symplectic-Euler limit
+  // 2 / omega.
+  const double omega_max = std::sqrt(highest_mode_omega2(model));
+  const double dt_max = 1.0 / omega_max;
   const double max_move = 0.05 * model.a;  // per step, guards against wild first steps
-  double dt = 0.1 * dt_max, alpha = kAlphaStart;
-  int positive_steps = 0;
+  FireControl fire{.dt = 0.1 * dt_max, .dt_max = dt_max, .dt_min = 0.02 * dt_max, .delay_steps = kDelaySteps};
 
   std::vector<Vec2> vel(n);
   std::array<double, 3> box_vel{};
@@ -79,22 +75,13 @@ RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& m
     double power = 0.0;
     for (std::size_t i = 0; i < n; ++i) power += dot(force[i], vel[i]);
     for (int k = 0; k < 3; ++k) power += box_force[k] * box_vel[k];
-    if (power > 0.0) {
-      if (++positive_steps > kMinSteps) {
-        dt = std::min(dt * kGrow, dt_max);
-        alpha *= kAlphaShrink;
-      }
-    } else {
-      positive_steps = 0;
-      if (out.steps >= kDelaySteps) {
-        dt = std::max(dt * kShrink, dt_min);
-        alpha = kAlphaStart;
-      }
+    if (!fire.update(power, out.steps)) {
       // Step back half a step (FIRE 2.0) and stop.
-      for (std::size_t i = 0; i < n; ++i) net.position[i] -= (0.5 * dt) * vel[i];
+      for (std::size_t i = 0; i < n; ++i) net.position[i] -= (0.5 * fire.dt) * vel[i];
       std::fill(vel.begin(), vel.end(), Vec2{});
       box_vel = {};
     }
+    const double dt = fire.dt;
 
     // Semi-implicit Euler velocity update, then FIRE's mixing toward the force direction.
     double v2 = 0.0, f2 = 0.0;
@@ -109,7 +96,7 @@ RelaxResult relax(Network& net, const std::vector<Angle>& angles, const Model& m
       f2 += box_force[k] * box_force[k];
     }
     if (f2 > 0.0) {
-      const double mix = alpha * std::sqrt(v2 / f2);
+      const double alpha = fire.alpha, mix = fire.mix_weight(v2, f2);
       for (std::size_t i = 0; i < n; ++i) vel[i] = (1.0 - alpha) * vel[i] + mix * force[i];
       for (int k = 0; k < 3; ++k) box_vel[k] = (1.0 - alpha) * box_vel[k] + mix * box_force[k];
     }

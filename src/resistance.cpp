@@ -12,6 +12,7 @@
 #include <optional>
 #include <stdexcept>
 
+#include "crnfrac/disjoint_sets.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
 #include "crnfrac/rings.hpp"
@@ -33,23 +34,6 @@ void check_options(PetscErrorCode code, const std::string& prefix) {
 }
 
 bool g_petsc_started_here = false;
-
-// Union-find with the smaller index as root, so the partition (not the tree) is all that matters.
-class DisjointSets {
-public:
-  explicit DisjointSets(std::size_t n) : parent_(n) { std::iota(parent_.begin(), parent_.end(), std::size_t{0}); }
-  std::size_t find(std::size_t v) {
-    while (parent_[v] != v) v = parent_[v] = parent_[parent_[v]];
-    return v;
-  }
-  void unite(std::size_t a, std::size_t b) {
-    a = find(a), b = find(b);
-    if (a != b) parent_[std::max(a, b)] = std::min(a, b);
-  }
-
-private:
-  std::vector<std::size_t> parent_;
-};
 
 // Touching cases (a segment through a grid node, along a grid line) are decided as if every grid node
 // sat at node + (e, e^2) for an infinitesimal e > 0: one consistent shift of the whole grid, so
@@ -298,7 +282,7 @@ std::int64_t ResistanceSolver::Impl::cut_edges(std::span<const Segment> cracks) 
 // cluster on one bar at that bar's potential, so no current flows at all. Clusters are found by union-find within each rank's block, then
 // merged across blocks from the intact edges that leave each block (gathered on every rank).
 std::vector<double> ResistanceSolver::Impl::pin_values(bool& connected) {
-  DisjointSets local_sets(static_cast<std::size_t>(xm * ym));
+  DisjointSets<std::size_t> local_sets(static_cast<std::size_t>(xm * ym));
   for (PetscInt j = ys; j < ys + ym; ++j)
     for (PetscInt i = xs; i < xs + xm; ++i) {
       if (i + 1 < xs + xm && right[ghosted(i, j)]) local_sets.unite(owned(i, j), owned(i + 1, j));
@@ -352,7 +336,7 @@ std::vector<double> ResistanceSolver::Impl::pin_values(bool& connected) {
   auto key = [&keys](std::int64_t l) {
     return static_cast<std::size_t>(std::lower_bound(keys.begin(), keys.end(), l) - keys.begin());
   };
-  DisjointSets merged(keys.size());
+  DisjointSets<std::size_t> merged(keys.size());
   for (std::size_t k = 0; k < all.size(); k += 2) merged.unite(key(all[k]), key(all[k + 1]));
   const std::size_t top_root = merged.find(key(top)), bottom_root = merged.find(key(bottom));
   connected = top_root == bottom_root;

@@ -3,24 +3,13 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
-#include <numeric>
 
+#include "crnfrac/disjoint_sets.hpp"
 #include "crnfrac/forces.hpp"
 
 namespace crnfrac {
 
 namespace {
-
-// Union-find with path halving, for the hexagon clusters.
-struct Clusters {
-  std::vector<std::int32_t> parent;
-  explicit Clusters(std::size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
-  std::int32_t root(std::int32_t i) {
-    while (parent[i] != i) i = parent[i] = parent[parent[i]];
-    return i;
-  }
-  void join(std::int32_t i, std::int32_t j) { parent[root(i)] = root(j); }
-};
 
 double orientation(Vec2 a, Vec2 b, Vec2 c) { return cross(b - a, c - a); }
 
@@ -35,16 +24,16 @@ void largest_crystallite(const Rings& rings, RingStatistics& s) {
     crystalline[r] = hexagon(static_cast<std::int32_t>(r)) && std::all_of(around.begin(), around.end(), hexagon);
     s.crystalline_hexagons += crystalline[r];
   }
-  Clusters crystals(nr);
+  DisjointSets<std::int32_t> crystals(nr);
   for (std::size_t r = 0; r < nr; ++r)
     if (crystalline[r])
-      for (std::int32_t q : rings.neighbours[r]) crystals.join(static_cast<std::int32_t>(r), q);
+      for (std::int32_t q : rings.neighbours[r]) crystals.unite(static_cast<std::int32_t>(r), q);
   std::map<std::int32_t, int> rings_in;
   for (std::size_t r = 0; r < nr; ++r) {
     const auto& around = rings.neighbours[r];
     const bool member = crystalline[r] || (hexagon(static_cast<std::int32_t>(r)) &&
                                            std::any_of(around.begin(), around.end(), [&](std::int32_t q) { return crystalline[q] != 0; }));
-    if (member) s.largest_crystallite = std::max(s.largest_crystallite, ++rings_in[crystals.root(static_cast<std::int32_t>(r))]);
+    if (member) s.largest_crystallite = std::max(s.largest_crystallite, ++rings_in[crystals.find(static_cast<std::int32_t>(r))]);
   }
 }
 
@@ -129,7 +118,7 @@ RingStatistics ring_statistics(const Network& net, const Model& model) {
   // m(n) over closed rings whose neighbours are all closed (every ring on a torus).
   std::map<int, double> neighbour_sum;
   std::map<int, std::int64_t> interior;
-  Clusters hexagons(nr);
+  DisjointSets<std::int32_t> hexagons(nr);
   for (std::size_t r = 0; r < nr; ++r) {
     if (rings.open[r]) continue;
     bool all_closed = true;
@@ -137,7 +126,7 @@ RingStatistics ring_statistics(const Network& net, const Model& model) {
     for (std::int32_t q : rings.neighbours[r]) {
       all_closed = all_closed && !rings.open[q];
       sum += size(q);
-      if (size(r) == 6 && size(q) == 6 && !rings.open[q]) hexagons.join(static_cast<std::int32_t>(r), q);
+      if (size(r) == 6 && size(q) == 6 && !rings.open[q]) hexagons.unite(static_cast<std::int32_t>(r), q);
     }
     if (!all_closed) continue;
     neighbour_sum[size(r)] += sum / size(r);
@@ -163,7 +152,7 @@ RingStatistics ring_statistics(const Network& net, const Model& model) {
   std::map<std::int32_t, int> patch;
   for (std::size_t r = 0; r < nr; ++r)
     if (!rings.open[r] && size(r) == 6)
-      s.largest_hexagon_patch = std::max(s.largest_hexagon_patch, ++patch[hexagons.root(static_cast<std::int32_t>(r))]);
+      s.largest_hexagon_patch = std::max(s.largest_hexagon_patch, ++patch[hexagons.find(static_cast<std::int32_t>(r))]);
   largest_crystallite(rings, s);
 
   const std::vector<Angle> angles = derive_angles(net);

@@ -9,6 +9,7 @@
 #include "crnfrac/fracture.hpp"
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/lattice.hpp"
+#include "crnfrac/strip.hpp"
 
 namespace crnfrac::testing {
 

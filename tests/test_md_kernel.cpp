@@ -7,6 +7,7 @@
 #include "crnfrac/forces.hpp"
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/strip.hpp"
 #include "engine_test_support.hpp"
 
 namespace crnfrac {

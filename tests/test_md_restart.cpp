@@ -10,6 +10,7 @@
 #include "crnfrac/fracture.hpp"
 #include "crnfrac/h5.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/strip.hpp"
 #include "engine_test_support.hpp"
 
 namespace crnfrac {

@@ -10,6 +10,7 @@
 #include "crnfrac/fracture.hpp"
 #include "crnfrac/parallel.hpp"
 #include "crnfrac/run_io.hpp"
+#include "crnfrac/strip.hpp"
 #include "engine_test_support.hpp"
 
 namespace crnfrac {

@@ -10,6 +10,7 @@
 #include "crnfrac/error.hpp"
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/strip.hpp"
 #include "engine_test_support.hpp"
 
 namespace crnfrac {

@@ -1,10 +1,10 @@
 #pragma once
-// Time integration and strip loading. Dynamics advances one rank's part of the network with
+// Time integration. Dynamics advances one rank's part of the network with
 // semi-implicit (symplectic) Euler: v += dt F(x, v) / m; x += dt v; halo exchange (posted by the
 // step, completed inside the next force evaluation once the atoms that need no ghost are done);
 // the break check runs at the start of the next force evaluation, i.e. on the updated positions. Grip atoms
-// (and any other frozen atom) keep their positions and zero velocity. The loading helpers act on
-// the global network before the run starts (docs/model.md, Loading and starts).
+// (and any other frozen atom) keep their positions and zero velocity (docs/model.md, Time
+// integration). The strip's loading helpers are in strip.hpp.
 #include <mpi.h>
 
 #include <cstdint>
@@ -101,22 +101,5 @@ private:
   std::int64_t step_ = 0;
   double force_seconds_ = 0.0, halo_seconds_ = 0.0;
 };
-
-// Stability limit of semi-implicit Euler for the honeycomb's highest mode with the Kelvin
-// dashpot: omega^2 = 3 k_r/m + 13.5 k_theta/(m a^2), dt_max = -eta + sqrt(eta^2 + 4/omega^2).
-double stable_dt(const Model& model, double eta);
-
-// y <- y + delta (y - y_mid) / W with y_mid, W from the grip rows (mean bottom/top grip y).
-void apply_affine_strain(Network& net, double delta);
-// Grip rows' mean y: {bottom, top}; InputError naming `source` if a row is missing.
-std::pair<double, double> grip_levels(const Network& net, const std::string& source);
-// Bonds crossing y_mid whose reference midpoint x (wrapped) is below crack_length.
-std::vector<std::uint8_t> seed_crack(const Network& net, double crack_length);
-std::vector<std::uint8_t> grip_mask(const Network& net);
-// The strip with free left and right ends: drops the bonds that close the periodic x boundary
-// and makes x non-periodic (positions are wrapped into [0, Lx) first).
-Network open_ends(const Network& periodic);
-// Largest bond length / eps over intact bonds (1 or more: something would break).
-double max_stretch(const Network& net, const Model& model, std::span<const std::uint8_t> broken = {});
 
 }  // namespace crnfrac

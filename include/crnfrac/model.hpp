@@ -16,6 +16,14 @@ struct Model {
   double broken_bond_energy() const { return 0.5 * k_r * (eps() - a) * (eps() - a); }
 };
 
+// The honeycomb's highest mode (the zone-centre optical mode), omega_max^2 = (3 k_r + 13.5
+// k_theta / a^2) / m: the stability scale of every explicit step, MD and FIRE (docs/model.md,
+// Time integration). A CRN's is close to it but not identical.
+double highest_mode_omega2(const Model& model);
+// Stability limit of semi-implicit Euler for that mode with the Kelvin dashpot:
+// dt_max = -eta + sqrt(eta^2 + 4 / omega_max^2).
+double stable_dt(const Model& model, double eta);
+
 // Throws InputError unless every parameter is in its allowed range.
 void validate(const Model& model);
 

@@ -16,6 +16,7 @@
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/lattice.hpp"
 #include "crnfrac/sample_io.hpp"
+#include "crnfrac/strip.hpp"
 
 namespace crnfrac::cli {
 namespace {

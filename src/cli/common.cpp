@@ -34,18 +34,4 @@ void print_json(const nlohmann::json& record) {
   if (is_root()) std::cout << record.dump(2) << std::endl;
 }
 
-bool made_by(const Parameters& parameters, const std::string& generator) {
-  const auto it = parameters.find("generator");
-  return it != parameters.end() && std::holds_alternative<std::string>(it->second) &&
-         std::get<std::string>(it->second) == generator;
-}
-
-std::optional<double> number_parameter(const Parameters& parameters, const std::string& key) {
-  const auto it = parameters.find(key);
-  if (it == parameters.end()) return std::nullopt;
-  if (const double* d = std::get_if<double>(&it->second)) return *d;
-  if (const std::int64_t* i = std::get_if<std::int64_t>(&it->second)) return static_cast<double>(*i);
-  return std::nullopt;
-}
-
 }  // namespace crnfrac::cli

@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "crnfrac/material.hpp"
 #include "crnfrac/model.hpp"
 #include "crnfrac/parallel.hpp"
 #include "crnfrac/sample_io.hpp"
@@ -30,10 +31,5 @@ void say(fmt::format_string<Args...> format, Args&&... args) {
 }
 
 void print_json(const nlohmann::json& record);  // rank 0, stdout, indented
-
-// Sample /parameters lookups: was the sample made by `generator` (e.g. "honeycomb"), and a
-// numeric attribute (double or integer) if present.
-bool made_by(const Parameters& parameters, const std::string& generator);
-std::optional<double> number_parameter(const Parameters& parameters, const std::string& key);
 
 }  // namespace crnfrac::cli

@@ -1,13 +1,10 @@
 // crnfrac summary: the crack measurements of a finished fracture run (docs/model.md, Crack measurements;
 // options in docs/fracture.md).
 #include <cmath>
-#include <optional>
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
-#include "crnfrac/crack.hpp"
-#include "crnfrac/error.hpp"
-#include "crnfrac/run_io.hpp"
+#include "crnfrac/run_summary.hpp"
 
 namespace crnfrac::cli {
 
@@ -18,6 +15,83 @@ nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::js
 
 std::string shown(double v, const char* format = "{:.4g}") {
   return std::isfinite(v) ? fmt::format(fmt::runtime(format), v) : std::string("unknown");
+}
+
+void print_json_record(const std::string& input, const RunSummary& s) {
+  const CrackReport& r = s.crack;
+  nlohmann::json lengths = nlohmann::json::array();
+  for (const Branch& b : r.branches) lengths.push_back(b.length);
+  nlohmann::json resistance = nullptr;
+  if (s.layer)
+    resistance = {{"samples_in_window", s.layer->samples},
+                  {"R_final_over_R0", number_or_null(s.layer->final_relative)},
+                  {"rate_mean_over_cR", number_or_null(s.layer_rate_mean_over_cR)},
+                  {"rate_rms_over_cR", number_or_null(s.layer_rate_rms_over_cR)}};
+  print_json({{"input", input},
+              {"delta_ratio", number_or_null(s.delta_ratio)},
+              {"delta", number_or_null(s.delta)},
+              {"delta_G", number_or_null(s.delta_G)},
+              {"eta", number_or_null(s.eta)},
+              {"dt", number_or_null(s.dt)},
+              {"c_R", number_or_null(s.c_R)},
+              {"t_end", s.t_end},
+              {"v", r.v},
+              {"v_err", r.v_err},
+              {"v_over_cR", number_or_null(s.v_over_cR)},
+              {"v_over_cR_err", number_or_null(s.v_err_over_cR)},
+              {"strain_yy", number_or_null(s.strain_yy)},
+              {"c_R_strained", number_or_null(s.c_R_strained)},
+              {"v_over_cR_strained", number_or_null(s.v_over_cR_strained)},
+              {"v_over_cR_strained_err", number_or_null(s.v_err_over_cR_strained)},
+              {"window", {{"t0", r.window_t0}, {"t1", r.window_t1}, {"x0", r.window_x0}, {"x1", r.window_x1},
+                          {"tip_points", r.window_points},
+                          {"fitted", r.v_from_damage_front ? "damage front" : "main-crack tip"}}},
+              {"tip_x_final", r.tip_x_final},
+              {"t_last_advance", r.t_last_advance},
+              {"dLdt_mean", r.length_rate_mean},
+              {"dLdt_over_cR", number_or_null(s.dLdt_over_cR)},
+              {"dLdt_rms_over_cR", number_or_null(s.dLdt_rms_over_cR)},
+              {"v_rms_over_cR", number_or_null(s.v_rms_over_cR)},
+              {"dLdt_over_v", number_or_null(s.dLdt_over_v)},
+              {"smoothing_time", r.smoothing_time},
+              {"broken_bonds", r.broken_total},
+              {"main_path_bonds", r.main_path_bonds},
+              {"off_midline_bonds", r.broken_off_midline},
+              {"off_midline_fraction", s.off_midline_fraction},
+              {"branches", {{"count", r.branches.size()}, {"lengths", lengths}, {"longest", s.longest_branch},
+                            {"macro_reaches_end", s.macro_branch}}},
+              {"resistance", resistance},
+              {"resistance_rate_rms_over_cR", s.layer ? number_or_null(s.layer_rate_rms_over_cR) : nlohmann::json(nullptr)},
+              {"outcome", to_string(r.outcome)}});
+}
+
+void print_text(const std::string& input, const RunSummary& s) {
+  const CrackReport& r = s.crack;
+  say("{}: outcome {}\n", input, to_string(r.outcome));
+  say("  Delta/Delta_G = {} (Delta = {}, Delta_G = {}), eta = {}, dt = {}, c_R = {}\n", shown(s.delta_ratio),
+      shown(s.delta), shown(s.delta_G), shown(s.eta), shown(s.dt), shown(s.c_R));
+  if (r.outcome == CrackOutcome::arrested)
+    say("  arrested: the tip stopped at x = {:.4g} at t = {:.4g} (run ended at t = {:.4g}); v = 0\n", r.tip_x_final,
+        r.t_last_advance, s.t_end);
+  else
+    say("  v/c_R = {} +- {} (v = {:.4g} +- {:.2g}); steady window t = {:.4g}..{:.4g}, x = {:.4g}..{:.4g} ({} points of "
+        "the {})\n",
+        shown(s.v_over_cR), shown(s.v_err_over_cR, "{:.2g}"), r.v, r.v_err, r.window_t0, r.window_t1, r.window_x0,
+        r.window_x1, r.window_points,
+        r.v_from_damage_front ? "damage front: the main tip jumped across the window" : "main-crack tip");
+  say("  uniformly strained strip (strain_yy {}): c_R_strained = {}, v/c_R_strained = {}\n", shown(s.strain_yy),
+      shown(s.c_R_strained), shown(s.v_over_cR_strained));
+  say("  dL/dt / c_R: mean {}, RMS {} (moving regression over {:.4g}); (dL/dt)/v = {} (straight zigzag: 0.722); "
+      "tip velocity RMS / c_R {} (same smoothing)\n",
+      shown(s.dLdt_over_cR), shown(s.dLdt_rms_over_cR), r.smoothing_time,
+      s.moving ? shown(s.dLdt_over_v) : std::string("n/a (arrested)"), shown(s.v_rms_over_cR));
+  say("  broken bonds {} (main path {}, off the midline {} = {:.3g}); branches {}, longest {:.4g}, macro-branch to the end: {}\n",
+      r.broken_total, r.main_path_bonds, r.broken_off_midline, s.off_midline_fraction, r.branches.size(),
+      s.longest_branch, s.macro_branch ? "yes" : "no");
+  if (s.layer)
+    say("  resistance: R/R0 at the end {}; conductance crack length rate / c_R: mean {}, RMS {} (same smoothing)\n",
+        s.layer->final_relative == INFINITY ? std::string("inf (cut through)") : shown(s.layer->final_relative),
+        shown(s.layer_rate_mean_over_cR), shown(s.layer_rate_rms_over_cR));
 }
 
 }  // namespace
@@ -42,103 +116,9 @@ void add_summary(CLI::App& app) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 1.0));
   cmd->callback([opt] {
-    const RunRecord run = read_run_record(opt->input);
-    const Parameters& p = run.parameters;
-    auto param = [&](const char* key) { return number_parameter(p, key).value_or(NAN); };
-    CrackOptions options = opt->crack;
-    const double a = param("a"), break_ratio = param("break_ratio");
-    if (!std::isfinite(a) || !std::isfinite(break_ratio))
-      throw InputError(opt->input + ": /parameters lacks a or break_ratio: not a crnfrac fracture run file");
-    options.a = a;
-    options.eps = a * break_ratio;
-    options.arrest_time = number_parameter(p, "arrest_time").value_or(0.0);  // the run stopped by this rule
-    const CrackReport r = measure_crack(run.reference, run.break_time, run.seed, run.t_end, options);
-
-    const double delta = param("delta_resolved"), delta_G = param("delta_G"), c_R = param("c_R");
-    const double ratio = delta / delta_G;  // NaN (shown as unknown / null) without Delta_G
-    const double v_cR = r.v / c_R, v_err_cR = r.v_err / c_R;
-    // The Rayleigh speed of the uniformly strained strip (run files from before it was stored: unknown).
-    const double c_R_strained = param("c_R_strained"), v_cR_strained = r.v / c_R_strained;
-    const bool moving = r.outcome != CrackOutcome::arrested && r.v > 0;
-    const double dLdt_v = moving ? r.length_rate_mean / r.v : NAN;
-    const double off_fraction = r.broken_total ? static_cast<double>(r.broken_off_midline) / r.broken_total : 0.0;
-    const double longest = r.branches.empty() ? 0.0 : r.branches.front().length;
-    const bool macro = r.outcome == CrackOutcome::branched;
-    nlohmann::json lengths = nlohmann::json::array();
-    for (const Branch& b : r.branches) lengths.push_back(b.length);
-    std::optional<ResistanceReport> layer;
-    if (!run.resistance.empty())
-      layer = measure_resistance(run.resistance_time, run.resistance, run.intact_resistance, run.layer_width, r);
-    nlohmann::json resistance = nullptr;
-    if (layer)
-      resistance = {{"samples_in_window", layer->samples},
-                    {"R_final_over_R0", number_or_null(layer->final_relative)},
-                    {"rate_mean_over_cR", number_or_null(layer->rate_mean / c_R)},
-                    {"rate_rms_over_cR", number_or_null(layer->rate_rms / c_R)}};
-
-    if (opt->json) {
-      print_json({{"input", opt->input},
-                  {"delta_ratio", number_or_null(ratio)},
-                  {"delta", number_or_null(delta)},
-                  {"delta_G", number_or_null(delta_G)},
-                  {"eta", number_or_null(param("eta"))},
-                  {"dt", number_or_null(param("dt"))},
-                  {"c_R", number_or_null(c_R)},
-                  {"t_end", run.t_end},
-                  {"v", r.v},
-                  {"v_err", r.v_err},
-                  {"v_over_cR", number_or_null(v_cR)},
-                  {"v_over_cR_err", number_or_null(v_err_cR)},
-                  {"strain_yy", number_or_null(param("strain_yy"))},
-                  {"c_R_strained", number_or_null(c_R_strained)},
-                  {"v_over_cR_strained", number_or_null(v_cR_strained)},
-                  {"v_over_cR_strained_err", number_or_null(r.v_err / c_R_strained)},
-                  {"window", {{"t0", r.window_t0}, {"t1", r.window_t1}, {"x0", r.window_x0}, {"x1", r.window_x1},
-                              {"tip_points", r.window_points},
-                              {"fitted", r.v_from_damage_front ? "damage front" : "main-crack tip"}}},
-                  {"tip_x_final", r.tip_x_final},
-                  {"t_last_advance", r.t_last_advance},
-                  {"dLdt_mean", r.length_rate_mean},
-                  {"dLdt_over_cR", number_or_null(r.length_rate_mean / c_R)},
-                  {"dLdt_rms_over_cR", number_or_null(r.length_rate_rms / c_R)},
-                  {"v_rms_over_cR", number_or_null(r.tip_rate_rms / c_R)},
-                  {"dLdt_over_v", number_or_null(dLdt_v)},
-                  {"smoothing_time", r.smoothing_time},
-                  {"broken_bonds", r.broken_total},
-                  {"main_path_bonds", r.main_path_bonds},
-                  {"off_midline_bonds", r.broken_off_midline},
-                  {"off_midline_fraction", off_fraction},
-                  {"branches", {{"count", r.branches.size()}, {"lengths", lengths}, {"longest", longest},
-                                {"macro_reaches_end", macro}}},
-                  {"resistance", resistance},
-                  {"resistance_rate_rms_over_cR", layer ? number_or_null(layer->rate_rms / c_R) : nlohmann::json(nullptr)},
-                  {"outcome", to_string(r.outcome)}});
-      return;
-    }
-    say("{}: outcome {}\n", opt->input, to_string(r.outcome));
-    say("  Delta/Delta_G = {} (Delta = {}, Delta_G = {}), eta = {}, dt = {}, c_R = {}\n", shown(ratio), shown(delta),
-        shown(delta_G), shown(param("eta")), shown(param("dt")), shown(c_R));
-    if (r.outcome == CrackOutcome::arrested)
-      say("  arrested: the tip stopped at x = {:.4g} at t = {:.4g} (run ended at t = {:.4g}); v = 0\n", r.tip_x_final,
-          r.t_last_advance, run.t_end);
-    else
-      say("  v/c_R = {} +- {} (v = {:.4g} +- {:.2g}); steady window t = {:.4g}..{:.4g}, x = {:.4g}..{:.4g} ({} points of "
-          "the {})\n",
-          shown(v_cR), shown(v_err_cR, "{:.2g}"), r.v, r.v_err, r.window_t0, r.window_t1, r.window_x0, r.window_x1,
-          r.window_points, r.v_from_damage_front ? "damage front: the main tip jumped across the window" : "main-crack tip");
-    say("  uniformly strained strip (strain_yy {}): c_R_strained = {}, v/c_R_strained = {}\n", shown(param("strain_yy")),
-        shown(c_R_strained), shown(v_cR_strained));
-    say("  dL/dt / c_R: mean {}, RMS {} (moving regression over {:.4g}); (dL/dt)/v = {} (straight zigzag: 0.722); "
-        "tip velocity RMS / c_R {} (same smoothing)\n",
-        shown(r.length_rate_mean / c_R), shown(r.length_rate_rms / c_R), r.smoothing_time,
-        moving ? shown(dLdt_v) : std::string("n/a (arrested)"), shown(r.tip_rate_rms / c_R));
-    say("  broken bonds {} (main path {}, off the midline {} = {:.3g}); branches {}, longest {:.4g}, macro-branch to the end: {}\n",
-        r.broken_total, r.main_path_bonds, r.broken_off_midline, off_fraction, r.branches.size(), longest,
-        macro ? "yes" : "no");
-    if (layer)
-      say("  resistance: R/R0 at the end {}; conductance crack length rate / c_R: mean {}, RMS {} (same smoothing)\n",
-          layer->final_relative == INFINITY ? std::string("inf (cut through)") : shown(layer->final_relative),
-          shown(layer->rate_mean / c_R), shown(layer->rate_rms / c_R));
+    const RunSummary summary = summarise_run(read_run_record(opt->input), opt->input, opt->crack);
+    if (opt->json) print_json_record(opt->input, summary);
+    else print_text(opt->input, summary);
   });
 }
 
