@@ -23,7 +23,7 @@ SLURM_ARRAY_TASK_ID=1 DECK=deck.toml RATIOS="3" REPEATS=2 OUT=ens CRNFRAC="$CRNF
 import json, sys
 s = json.load(open(sys.argv[1]))
 assert s["delta_ratio"] == 3.0 and abs(s["dt"] - 0.0203) < 1e-12, s
-assert s["outcome"] in ("arrested", "through", "branched"), s
+assert s["outcome"] == "through" and s["broken_bonds"] > 0, s  # 3 Delta_G with a driven start runs through
 PY
 # The local runner: the same tasks; task 1 is done already and is skipped, task 0 runs; then the
 # aggregate holds both repeats, its means are the means of the records, and the figure is drawn.

@@ -29,7 +29,9 @@ print(f"  v/c_R = {r['v_over_cR']:.4f} +- {r['v_over_cR_err']:.4f}, (dL/dt)/v = 
       f"dL/dt RMS/c_R = {r['dLdt_rms_over_cR']:.4f}, outcome {r['outcome']}")
 assert r["outcome"] == "through", r["outcome"]
 assert abs(r["delta_ratio"] - 3) < 1e-12
-assert 0.3 < r["v_over_cR"] < 1.5
+# Measured 0.974 +- 0.001 (docs/fracture.md, Crack measurements); the straight lattice crack is
+# deterministic, so a band of 0.5% catches a change in the dynamics or the measurement.
+assert abs(r["v_over_cR"] - 0.974) < 0.005, r["v_over_cR"]
 assert abs(r["dLdt_over_v"] / 0.7217 - 1) < 0.1
 assert r["off_midline_bonds"] == 0 and r["branches"]["count"] == 0
 # Stretched by strain_yy = Delta/W the lattice is stiffer: c_R_strained > c_R, and v/c_R_strained = v/c_R_strained.
