@@ -15,6 +15,7 @@
 #include "crnfrac/relax.hpp"
 #include "crnfrac/resistance.hpp"
 #include "crnfrac/run_io.hpp"
+#include "crnfrac/strip.hpp"
 
 namespace crnfrac {
 
@@ -37,7 +38,7 @@ double check_time_step(const FractureConfig& config, MPI_Comm comm) {
   const double dt_max = stable_dt(config.model, config.eta);
   if (config.dt > dt_max) {
     const std::string what = fmt::format("dt: {} exceeds the stability estimate {:.4g} of semi-implicit Euler at eta = {} "
-                                         "(physics.md section 1)", config.dt, dt_max, config.eta);
+                                         "(docs/model.md, Time integration)", config.dt, dt_max, config.eta);
     if (!config.force_dt) throw InputError(what + "; set force_dt = true to run anyway");
     say(comm, "warning: " + what + "\n");
   }
