@@ -1,6 +1,7 @@
 #include "crnfrac/fracture.hpp"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 #include <toml++/toml.h>
 
 #include <algorithm>
@@ -70,6 +71,33 @@ Key boolean(std::string name, bool FractureConfig::*field) {
           [field](const FractureConfig& c) { return ParameterValue{std::int64_t{c.*field}}; }};
 }
 
+// frame_fields = ["velocity", "stress", "kinetic_energy"] (any of them, in any order; default none).
+Key frame_fields_key() {
+  return {"frame_fields",
+          [](FractureConfig& c, const toml::node& n, const std::string& where) {
+            const std::string allowed = fmt::format("an array of \"{}\"", fmt::join(frame_field_names(), "\", \""));
+            const toml::array* list = n.as_array();
+            if (!list) throw InputError(fmt::format("{}: must be {}", where, allowed));
+            c.frames.fields.clear();
+            for (const toml::node& item : *list) {
+              const auto name = item.value<std::string>();
+              const auto& names = frame_field_names();
+              const auto it = name ? std::find(names.begin(), names.end(), *name) : names.end();
+              if (it == names.end())
+                throw InputError(fmt::format("{}: unknown field {} (allowed: {})", where,
+                                             name ? "'" + *name + "'" : "(not a string)", allowed));
+              const auto field = static_cast<FrameField>(it - names.begin());
+              if (std::find(c.frames.fields.begin(), c.frames.fields.end(), field) == c.frames.fields.end())
+                c.frames.fields.push_back(field);
+            }
+          },
+          [](const FractureConfig& c) {
+            std::vector<std::string> names;
+            for (FrameField f : c.frames.fields) names.push_back(frame_field_names()[static_cast<int>(f)]);
+            return ParameterValue{fmt::format("{}", fmt::join(names, ","))};
+          }};
+}
+
 const std::vector<Key>& keys() {
   static const std::vector<Key> all{
       {"sample",
@@ -113,6 +141,21 @@ const std::vector<Key>& keys() {
       integer("balance_every", &FractureConfig::balance_every),
       real("balance_threshold", &FractureConfig::balance_threshold),
       boolean("force_dt", &FractureConfig::force_dt),
+      frame_fields_key(),
+      {"frame_compression",
+       [](FractureConfig& c, const toml::node& n, const std::string& where) {
+         if (!n.is_integer() || *n.value<std::int64_t>() < 0 || *n.value<std::int64_t>() > 9)
+           throw InputError(where + ": must be a deflate level 0 (off) .. 9");
+         c.frames.compression = static_cast<int>(*n.value<std::int64_t>());
+       },
+       [](const FractureConfig& c) { return ParameterValue{std::int64_t{c.frames.compression}}; }},
+      {"frame_precision",
+       [](FractureConfig& c, const toml::node& n, const std::string& where) {
+         const auto v = n.value<std::string>();
+         if (!v || (*v != "single" && *v != "double")) throw InputError(where + ": must be \"single\" or \"double\"");
+         c.frames.double_precision = *v == "double";
+       },
+       [](const FractureConfig& c) { return ParameterValue{std::string(c.frames.double_precision ? "double" : "single")}; }},
   };
   return all;
 }
@@ -433,7 +476,9 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   parameters["dt_stability_estimate"] = dt_max;
   parameters["ranks"] = std::int64_t{ranks};
   parameters["edge_cut"] = partition.edge_cut;
-  RunFile file(output, comm, net, parameters, restart, restart ? resume.frames : 0);
+  FrameOptions frame_options = config.frames;
+  frame_options.model = model;
+  RunFile file(output, comm, net, parameters, restart, restart ? resume.frames : 0, frame_options);
 
   PhaseTimes times;
   const double loop_start = MPI_Wtime();

@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -11,18 +12,32 @@
 #include <type_traits>
 
 #include "crnfrac/error.hpp"
+#include "crnfrac/forces.hpp"
 #include "crnfrac/parallel.hpp"
 
 namespace crnfrac {
 
 namespace {
 
+constexpr const char* kNetwork = "/particles/network";
 constexpr const char* kPosition = "/particles/network/position";
 constexpr const char* kBroken = "/connectivity/broken";
-constexpr const char* kIntactBonds = "/connectivity/intact_bonds";
+constexpr const char* kBonds = "/connectivity/bonds";
 constexpr const char* kReference = "/particles/reference";
 constexpr const char* kBreakTime = "/connectivity/break_time";
 constexpr const char* kSeed = "/connectivity/seed";
+
+// The per-frame elements besides the position: where they live and their columns per atom.
+std::string field_group(FrameField field) { return std::string(kNetwork) + "/" + frame_field_names()[static_cast<int>(field)]; }
+hsize_t field_columns(FrameField field) {
+  switch (field) {
+    case FrameField::velocity: return 2;
+    case FrameField::stress: return 3;
+    case FrameField::kinetic_energy: return 1;
+  }
+  return 1;
+}
+constexpr FrameField kAllFields[] = {FrameField::velocity, FrameField::stress, FrameField::kinetic_energy};
 
 void check(herr_t status, const std::string& what) {
   if (status < 0) throw std::runtime_error("HDF5: cannot " + what);
@@ -33,8 +48,9 @@ h5::Handle check(hid_t id, const std::string& what, herr_t (*close)(hid_t)) {
   return {id, close};
 }
 
-// An extendible dataset [0][rest...] chunked one frame at a time.
-void create_series(hid_t file, const std::string& name, hid_t type, std::vector<hsize_t> rest) {
+// An extendible dataset [0][rest...] chunked one frame at a time (1D series: 256 values), the
+// frame chunks shuffled and deflated at level `compression` if it is > 0.
+void create_series(hid_t file, const std::string& name, hid_t type, std::vector<hsize_t> rest, int compression = 0) {
   std::vector<hsize_t> dims{0}, maxdims{H5S_UNLIMITED}, chunk{rest.empty() ? hsize_t{256} : hsize_t{1}};
   for (auto r : rest) {
     dims.push_back(r);
@@ -44,9 +60,22 @@ void create_series(hid_t file, const std::string& name, hid_t type, std::vector<
   auto space = check(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), maxdims.data()), "dataspace", H5Sclose);
   auto dcpl = check(H5Pcreate(H5P_DATASET_CREATE), "property list", H5Pclose);
   H5Pset_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data());
+  if (compression > 0 && !rest.empty()) {
+    check(H5Pset_shuffle(dcpl), "set the shuffle filter");
+    check(H5Pset_deflate(dcpl, static_cast<unsigned>(compression)), "set the deflate filter");
+  }
   auto lcpl = check(H5Pcreate(H5P_LINK_CREATE), "property list", H5Pclose);
   H5Pset_create_intermediate_group(lcpl, 1);
   check(H5Dcreate2(file, name.c_str(), type, space, lcpl, dcpl, H5P_DEFAULT), "create " + name, H5Dclose);
+}
+
+// A time-dependent element <group>/{value, step, time} whose step and time are hard links to the
+// position's, and whose particles_group attribute names /particles/network.
+void create_element(hid_t file, const std::string& group, hid_t type, std::vector<hsize_t> rest, int compression) {
+  create_series(file, group + "/value", type, std::move(rest), compression);
+  for (const char* t : {"step", "time"})
+    check(H5Lcreate_hard(file, fmt::format("{}/{}", kPosition, t).c_str(), file, fmt::format("{}/{}", group, t).c_str(),
+                         H5P_DEFAULT, H5P_DEFAULT), "link step/time");
 }
 
 h5::Handle collective_transfer() {
@@ -67,16 +96,18 @@ h5::Handle extend(hid_t file, const std::string& name, hsize_t frames) {
 }
 
 // Collective write of the rows `rows` (ascending) of frame `frame` of a [frames][R][cols] series.
+// The memory type is the file's (HDF5 1.10 gives up collective I/O, which a compressed dataset
+// needs, when it converts types).
 template <typename T>
-void write_rows(hid_t set, hid_t mem_type, hsize_t frame, const std::vector<std::int32_t>& rows, const T* data,
-                hsize_t cols) {
+void write_rows(hid_t set, hsize_t frame, const std::vector<std::int32_t>& rows, const T* data, hsize_t cols) {
+  const hid_t mem_type = std::is_same_v<T, double> ? H5T_NATIVE_DOUBLE : std::is_same_v<T, float> ? H5T_NATIVE_FLOAT : H5T_NATIVE_INT8;
   auto space = check(H5Dget_space(set), "dataspace", H5Sclose);
   H5Sselect_none(space);
   for (std::size_t k = 0; k < rows.size();) {
     std::size_t e = k + 1;
     while (e < rows.size() && rows[e] == rows[e - 1] + 1) ++e;
     const hsize_t start[3] = {frame, static_cast<hsize_t>(rows[k]), 0};
-    const hsize_t count[3] = {1, e - k, cols};
+    const hsize_t count[3] = {1, e - k, cols};  // a [frames][R] series reads only the first two
     check(H5Sselect_hyperslab(space, H5S_SELECT_OR, start, nullptr, count, nullptr), "select rows");
     k = e;
   }
@@ -126,38 +157,90 @@ std::string xdmf_name(const std::string& path) {
   return (p.parent_path() / p.stem()).string() + ".xmf";
 }
 
-void write_xdmf(const std::string& path, std::size_t atoms, std::size_t bonds, const std::vector<double>& times) {
+// What the XDMF companion describes of the frames.
+struct XdmfLayout {
+  std::size_t atoms = 0, bonds = 0;
+  int precision = 4;  // bytes per float of the position and the fields
+  std::vector<FrameField> fields;
+};
+
+// One frame's slab of a [frames][rows][cols] (cols 0: [frames][rows]) dataset, or of its column
+// `column` (a [rows] slab) if column >= 0.
+std::string frame_slab(const std::string& h5, const std::string& dataset, std::size_t frames, std::size_t f,
+                       std::size_t rows, std::size_t cols, int column, const char* type, int precision) {
+  const std::string all = cols ? fmt::format("{} {} {}", frames, rows, cols) : fmt::format("{} {}", frames, rows);
+  std::string dims, select;
+  if (cols == 0) {
+    dims = fmt::format("{}", rows);
+    select = fmt::format("{} 0 1 1 1 {}", f, rows);
+  } else if (column < 0) {
+    dims = fmt::format("{} {}", rows, cols);
+    select = fmt::format("{} 0 0 1 1 1 1 {} {}", f, rows, cols);
+  } else {
+    dims = fmt::format("{}", rows);
+    select = fmt::format("{} 0 {} 1 1 1 1 {} 1", f, column, rows);
+  }
+  return fmt::format(
+      "      <DataItem ItemType=\"HyperSlab\" Dimensions=\"{}\">\n"
+      "       <DataItem Dimensions=\"{} {}\" Format=\"XML\">{}</DataItem>\n"
+      "       <DataItem Dimensions=\"{}\" NumberType=\"{}\" Precision=\"{}\" Format=\"HDF\">{}:{}</DataItem>\n"
+      "      </DataItem>\n",
+      dims, 3, cols ? 3 : 2, select, all, type, precision, h5, dataset);
+}
+
+// The point data of one frame: velocity (vector), kinetic_energy, stress_xx, stress_yy, stress_xy.
+std::string xdmf_fields(const std::string& h5, const XdmfLayout& layout, std::size_t frames, std::size_t f) {
+  std::string xml;
+  auto attribute = [&](const std::string& name, const char* kind, const std::string& slab) {
+    xml += fmt::format("     <Attribute Name=\"{}\" Center=\"Node\" AttributeType=\"{}\">\n{}     </Attribute>\n", name,
+                       kind, slab);
+  };
+  for (FrameField field : layout.fields) {
+    const std::string dataset = field_group(field) + "/value";
+    const std::size_t cols = field == FrameField::kinetic_energy ? 0 : field_columns(field);
+    if (field == FrameField::stress) {
+      for (int c = 0; c < 3; ++c)
+        attribute(fmt::format("stress_{}", std::array{"xx", "yy", "xy"}[c]), "Scalar",
+                  frame_slab(h5, dataset, frames, f, layout.atoms, cols, c, "Float", layout.precision));
+    } else {
+      attribute(frame_field_names()[static_cast<int>(field)], cols ? "Vector" : "Scalar",
+                frame_slab(h5, dataset, frames, f, layout.atoms, cols, -1, "Float", layout.precision));
+    }
+  }
+  return xml;
+}
+
+// Each frame: the atoms (polyvertex, with the fields as point data) and the bonds (one fixed
+// polyline topology over the frame's positions, with the frame's `broken` flags as cell data).
+void write_xdmf(const std::string& path, const XdmfLayout& layout, const std::vector<double>& times) {
   const std::string h5 = std::filesystem::path(path).filename().string();
   const std::size_t frames = times.size();
   std::string xml = "<?xml version=\"1.0\" ?>\n<Xdmf Version=\"3.0\">\n <Domain>\n"
                     "  <Grid Name=\"fracture\" GridType=\"Collection\" CollectionType=\"Temporal\">\n";
-  auto slab = [&](const std::string& dataset, std::size_t f, std::size_t rows, std::size_t cols, const char* type,
-                  int precision) {
-    const std::string dims = cols ? fmt::format("{} {}", rows, cols) : fmt::format("{}", rows);
-    const std::string all = cols ? fmt::format("{} {} {}", frames, rows, cols) : fmt::format("{} {}", frames, rows);
-    const std::string sel = cols ? fmt::format("{} 0 0 1 1 1 1 {} {}", f, rows, cols) : fmt::format("{} 0 1 1 1 {}", f, rows);
-    return fmt::format(
-        "      <DataItem ItemType=\"HyperSlab\" Dimensions=\"{}\">\n"
-        "       <DataItem Dimensions=\"3 {}\" Format=\"XML\">{}</DataItem>\n"
-        "       <DataItem Dimensions=\"{}\" NumberType=\"{}\" Precision=\"{}\" Format=\"HDF\">{}:{}</DataItem>\n"
-        "      </DataItem>\n",
-        dims, cols ? 3 : 2, sel, all, type, precision, h5, dataset);
-  };
+  // The whole bond list as a hyperslab: a plain DataItem makes ParaView's XDMF reader try (and
+  // fail, with an error line) to cache the grid as static.
+  const std::string bonds = fmt::format(
+      "      <DataItem ItemType=\"HyperSlab\" Dimensions=\"{0} 2\">\n"
+      "       <DataItem Dimensions=\"3 2\" Format=\"XML\">0 0 1 1 {0} 2</DataItem>\n"
+      "       <DataItem Dimensions=\"{0} 2\" NumberType=\"Int\" Precision=\"4\" Format=\"HDF\">{1}:{2}</DataItem>\n"
+      "      </DataItem>\n", layout.bonds, h5, kBonds);
   for (std::size_t f = 0; f < frames; ++f) {
-    const std::string geometry = "     <Geometry GeometryType=\"XY\">\n" +
-                                 slab(std::string(kPosition) + "/value", f, atoms, 2, "Float", 8) + "     </Geometry>\n";
+    const std::string geometry =
+        "     <Geometry GeometryType=\"XY\">\n" +
+        frame_slab(h5, std::string(kPosition) + "/value", frames, f, layout.atoms, 2, -1, "Float", layout.precision) +
+        "     </Geometry>\n";
     xml += fmt::format("   <Grid Name=\"frame {}\" GridType=\"Collection\" CollectionType=\"Spatial\">\n"
                        "    <Time Value=\"{:.17g}\"/>\n", f, times[f]);
     xml += fmt::format("    <Grid Name=\"atoms\" GridType=\"Uniform\">\n"
-                       "     <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{}\"/>\n{}    </Grid>\n",
-                       atoms, geometry);
-    xml += fmt::format("    <Grid Name=\"intact bonds\" GridType=\"Uniform\">\n"
+                       "     <Topology TopologyType=\"Polyvertex\" NumberOfElements=\"{}\"/>\n{}{}    </Grid>\n",
+                       layout.atoms, geometry, xdmf_fields(h5, layout, frames, f));
+    xml += fmt::format("    <Grid Name=\"bonds\" GridType=\"Uniform\">\n"
                        "     <Topology TopologyType=\"Polyline\" NodesPerElement=\"2\" NumberOfElements=\"{}\">\n{}"
                        "     </Topology>\n{}"
                        "     <Attribute Name=\"broken\" Center=\"Cell\" AttributeType=\"Scalar\">\n{}     </Attribute>\n"
                        "    </Grid>\n   </Grid>\n",
-                       bonds, slab(std::string(kIntactBonds) + "/value", f, bonds, 2, "Int", 4), geometry,
-                       slab(std::string(kBroken) + "/value", f, bonds, 0, "Int", 1));
+                       layout.bonds, bonds, geometry,
+                       frame_slab(h5, std::string(kBroken) + "/value", frames, f, layout.bonds, 0, -1, "Int", 1));
   }
   xml += "  </Grid>\n </Domain>\n</Xdmf>\n";
   const std::string out = xdmf_name(path), tmp = temporary_name(out);
@@ -188,14 +271,21 @@ void ObservableSeries::truncate(std::size_t n) {
   for (auto* v : {&time, &kinetic, &potential, &dissipated, &removed_at_breaks, &total, &tip_x}) v->resize(std::min(v->size(), n));
 }
 
+const std::vector<std::string>& frame_field_names() {
+  static const std::vector<std::string> names{"velocity", "stress", "kinetic_energy"};
+  return names;
+}
+
 RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, const Parameters& parameters,
-                 bool restart, hsize_t frames)
-    : path_(path), comm_(comm), bonds_(net.bonds), atoms_(net.atom_count()) {
+                 bool restart, hsize_t frames, const FrameOptions& options)
+    : path_(path), comm_(comm), net_(net), options_(options) {
   h5::quiet_errors();
   const std::string partial = partial_name(path);
   auto fapl = check(H5Pcreate(H5P_FILE_ACCESS), "property list", H5Pclose);
   H5Pset_fapl_mpio(fapl, comm, MPI_INFO_NULL);
   H5Pset_libver_bounds(fapl, H5F_LIBVER_V18, H5F_LIBVER_LATEST);
+  if (std::find(options.fields.begin(), options.fields.end(), FrameField::stress) != options.fields.end())
+    angles_ = derive_angles(net);
   if (restart) {
     std::optional<std::string> error;
     if (is_root(comm) && !std::filesystem::exists(partial)) {
@@ -220,10 +310,20 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
       throw InputError(fmt::format("{}: holds {} frames, the checkpoint expects {}", partial, steps.size(), frames));
     frame_step_.assign(steps.begin(), steps.begin() + frames);
     frame_time_.assign(times.begin(), times.begin() + frames);
-    for (const std::string& name : {std::string(kPosition) + "/value", std::string(kPosition) + "/step",
-                                   std::string(kPosition) + "/time", std::string(kBroken) + "/value",
-                                   std::string(kIntactBonds) + "/value"})
-      extend(file_, name, frames);
+    std::vector<std::string> series{std::string(kPosition) + "/value", std::string(kPosition) + "/step",
+                                    std::string(kPosition) + "/time", std::string(kBroken) + "/value"};
+    for (FrameField field : kAllFields) {
+      const bool stored = h5::exists(file_, field_group(field) + "/value");
+      const bool wanted = std::find(options.fields.begin(), options.fields.end(), field) != options.fields.end();
+      if (stored != wanted)
+        throw InputError(fmt::format("frame_fields: the interrupted run {} '{}'; a restart keeps its frame fields", partial,
+                                     stored ? "stores" : "does not store", frame_field_names()[static_cast<int>(field)]));
+      if (stored) series.push_back(field_group(field) + "/value");
+    }
+    for (const std::string& name : series) extend(file_, name, frames);
+    auto set = check(H5Dopen2(file_, (std::string(kPosition) + "/value").c_str(), H5P_DEFAULT), "open the positions", H5Dclose);
+    auto type = check(H5Dget_type(set), "datatype", H5Tclose);
+    options_.double_precision = H5Tget_size(type) == 8;
     return;
   }
   file_ = H5Fcreate(partial.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
@@ -232,23 +332,30 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
   if (bad) throw InputError(fmt::format("{}: cannot create the run file", partial));
   write_h5md_header(file_);
   {
-    h5::Handle group = h5::create_group(file_, "/particles/network");
+    h5::Handle group = h5::create_group(file_, kNetwork);
     write_box(group, net.box);
     h5::write(group, "grip", {net.atom_count()}, reinterpret_cast<const std::int8_t*>(net.grip.data()));
   }
-  create_series(file_, std::string(kPosition) + "/value", H5T_IEEE_F64LE, {net.atom_count(), 2});
+  const hid_t real = options.double_precision ? H5T_IEEE_F64LE : H5T_IEEE_F32LE;
+  create_series(file_, std::string(kPosition) + "/value", real, {net.atom_count(), 2}, options.compression);
   create_series(file_, std::string(kPosition) + "/step", H5T_STD_I64LE, {});
   create_series(file_, std::string(kPosition) + "/time", H5T_IEEE_F64LE, {});
   write_bonds(file_, net);
-  create_series(file_, std::string(kBroken) + "/value", H5T_STD_I8LE, {net.bond_count()});
-  create_series(file_, std::string(kIntactBonds) + "/value", H5T_STD_I32LE, {net.bond_count(), 2});
-  for (const char* group : {kBroken, kIntactBonds})
-    for (const char* t : {"step", "time"})
-      check(H5Lcreate_hard(file_, fmt::format("{}/{}", kPosition, t).c_str(), file_, fmt::format("{}/{}", group, t).c_str(),
-                           H5P_DEFAULT, H5P_DEFAULT), "link step/time");
-  for (const char* group : {kBroken, kIntactBonds}) {
-    h5::Handle g = h5::open_group(file_, group, partial);
-    h5::write_reference_attribute(g, "particles_group", file_, "/particles/network");
+  create_element(file_, kBroken, H5T_STD_I8LE, {net.bond_count()}, options.compression);
+  {
+    h5::Handle g = h5::open_group(file_, kBroken, partial);
+    h5::write_reference_attribute(g, "particles_group", file_, kNetwork);
+  }
+  for (FrameField field : options.fields) {
+    const hsize_t cols = field_columns(field);
+    std::vector<hsize_t> rest{net.atom_count()};
+    if (cols > 1) rest.push_back(cols);
+    create_element(file_, field_group(field), real, rest, options.compression);
+    if (field == FrameField::stress) {
+      h5::Handle g = h5::open_group(file_, field_group(field), partial);
+      h5::write_attribute(g, "components", std::vector<std::string>{"xx", "yy", "xy"});
+      h5::write_attribute(g, "atomic_area", atomic_area(net));
+    }
   }
   write_parameters(file_, parameters);
 }
@@ -257,26 +364,54 @@ RunFile::~RunFile() {
   if (file_ >= 0) H5Fclose(file_);  // an unfinished run keeps only its .partial file
 }
 
+void RunFile::write_values(const std::string& group, const std::vector<std::int32_t>& rows,
+                           const std::vector<double>& values, hsize_t cols) {
+  auto set = extend(file_, group + "/value", frames_ + 1);
+  if (options_.double_precision) {
+    write_rows(set, frames_, rows, values.data(), cols);
+  } else {
+    const std::vector<float> single(values.begin(), values.end());
+    write_rows(set, frames_, rows, single.data(), cols);
+  }
+}
+
+// The fields come from the gathered state: a frame is rare next to the steps between frames, so
+// the MD loop and its kernel stay as they are.
+void RunFile::write_fields(const Dynamics& dyn, const std::vector<std::int32_t>& rows) {
+  const GlobalState state = dyn.gather_state();
+  std::vector<std::array<double, 3>> sigma;
+  if (std::find(options_.fields.begin(), options_.fields.end(), FrameField::stress) != options_.fields.end()) {
+    net_.position = state.position;
+    sigma = atom_stresses(net_, angles_, options_.model, state.broken);
+  }
+  for (FrameField field : options_.fields) {
+    std::vector<double> values;
+    for (const std::int32_t i : rows) {
+      const Vec2 v = state.velocity[i];
+      switch (field) {
+        case FrameField::velocity: values.insert(values.end(), {v.x, v.y}); break;
+        case FrameField::kinetic_energy: values.push_back(0.5 * options_.model.mass * dot(v, v)); break;
+        case FrameField::stress: values.insert(values.end(), sigma[i].begin(), sigma[i].end()); break;
+      }
+    }
+    write_values(field_group(field), rows, values, field_columns(field));
+  }
+}
+
 void RunFile::write_frame(const Dynamics& dyn) {
   const hsize_t f = frames_;
   const bool root = is_root(comm_);
   std::vector<std::int32_t> rows;
   std::vector<double> xy;
   dyn.owned_positions(rows, xy);
-  write_rows(extend(file_, std::string(kPosition) + "/value", f + 1), H5T_NATIVE_DOUBLE, f, rows, xy.data(), 2);
+  write_values(kPosition, rows, xy, 2);
   write_element(extend(file_, std::string(kPosition) + "/step", f + 1), H5T_NATIVE_INT64, f, dyn.step_count(), root);
   write_element(extend(file_, std::string(kPosition) + "/time", f + 1), H5T_NATIVE_DOUBLE, f, dyn.time(), root);
+  if (!options_.fields.empty()) write_fields(dyn, rows);
+  std::vector<std::int32_t> bonds;
   std::vector<std::int8_t> flags;
-  dyn.counted_broken(rows, flags);
-  write_rows(extend(file_, std::string(kBroken) + "/value", f + 1), H5T_NATIVE_INT8, f, rows, flags.data(), 1);
-  // Broken bonds become degenerate segments (both ends on the first atom): invisible in ParaView.
-  std::vector<std::int32_t> ends(2 * rows.size());
-  for (std::size_t k = 0; k < rows.size(); ++k) {
-    const Bond& b = bonds_[rows[k]];
-    ends[2 * k] = b[0];
-    ends[2 * k + 1] = flags[k] ? b[0] : b[1];
-  }
-  write_rows(extend(file_, std::string(kIntactBonds) + "/value", f + 1), H5T_NATIVE_INT32, f, rows, ends.data(), 2);
+  dyn.counted_broken(bonds, flags);
+  write_rows(extend(file_, std::string(kBroken) + "/value", f + 1), f, bonds, flags.data(), 1);
   frame_step_.push_back(dyn.step_count());
   frame_time_.push_back(dyn.time());
   frames_ = f + 1;
@@ -339,7 +474,8 @@ void RunFile::finish(const ObservableSeries& s, const BreakHistory& breaks) {
   if (is_root(comm_)) {
     try {
       commit_temporary(partial_name(path_), path_);
-      write_xdmf(path_, atoms_, bonds_.size(), frame_time_);
+      write_xdmf(path_, {net_.atom_count(), net_.bond_count(), options_.double_precision ? 8 : 4, options_.fields},
+                 frame_time_);
     } catch (const InputError& e) {
       error = e.what();
     }
@@ -468,5 +604,73 @@ RunRecord read_run_record(const std::string& path) {
   return r;
 }
 
+bool is_run_file(const std::string& path) {
+  h5::Handle file = h5::open_file(path);
+  return h5::exists(file, std::string(kPosition) + "/value") && h5::exists(file, kBreakTime);
+}
+
+namespace {
+
+// Frame `frame` of the [frames][rows][cols] (or [frames][rows]) dataset `name`, as doubles.
+std::vector<double> read_frame_rows(hid_t file, const std::string& name, hsize_t frame, const std::string& path) {
+  auto set = h5::Handle(H5Dopen2(file, name.c_str(), H5P_DEFAULT), H5Dclose);
+  if (set.get() < 0) throw InputError(fmt::format("{}: cannot read {}", path, name));
+  auto space = check(H5Dget_space(set), "dataspace", H5Sclose);
+  std::vector<hsize_t> dims(static_cast<std::size_t>(H5Sget_simple_extent_ndims(space)));
+  H5Sget_simple_extent_dims(space, dims.data(), nullptr);
+  if (dims.size() < 2 || frame >= dims[0]) throw InputError(fmt::format("{}: {} has no frame {}", path, name, frame));
+  std::vector<hsize_t> start(dims.size(), 0), count = dims;
+  start[0] = frame;
+  count[0] = 1;
+  check(H5Sselect_hyperslab(space, H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr), "select a frame");
+  hsize_t n = 1;
+  for (std::size_t k = 1; k < dims.size(); ++k) n *= dims[k];
+  auto mem = check(H5Screate_simple(1, &n, nullptr), "dataspace", H5Sclose);
+  std::vector<double> out(n);
+  if (H5Dread(set, H5T_NATIVE_DOUBLE, mem, space, H5P_DEFAULT, out.data()) < 0)
+    throw InputError(fmt::format("{}: cannot read frame {} of {}", path, frame, name));
+  return out;
+}
+
+std::vector<Vec2> as_vectors(const std::vector<double>& flat) {
+  std::vector<Vec2> out(flat.size() / 2);
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = {flat[2 * i], flat[2 * i + 1]};
+  return out;
+}
+
+}  // namespace
+
+hsize_t run_frame_count(const std::string& path) {
+  h5::Handle file = h5::open_file(path);
+  if (!h5::exists(file, std::string(kPosition) + "/time"))
+    throw InputError(fmt::format("{}: no {}/time: not a crnfrac run file", path, kPosition));
+  return h5::read_doubles(file, std::string(kPosition) + "/time", path).size();
+}
+
+RunFrame read_run_frame(const std::string& path, hsize_t frame) {
+  const hsize_t frames = run_frame_count(path);
+  if (frame >= frames) throw InputError(fmt::format("--frame {}: {} holds frames 0..{}", frame, path, frames - 1));
+  h5::Handle file = h5::open_file(path);
+  RunFrame r;
+  r.step = h5::read_integers(file, std::string(kPosition) + "/step", path).at(frame);
+  r.time = h5::read_doubles(file, std::string(kPosition) + "/time", path).at(frame);
+  const Network strip = read_network(file, path, kReference);  // the strip's box, grips and bonds
+  r.box = strip.box;
+  r.grip = strip.grip;
+  r.position = as_vectors(read_frame_rows(file, std::string(kPosition) + "/value", frame, path));
+  for (double b : read_frame_rows(file, std::string(kBroken) + "/value", frame, path)) r.broken.push_back(b != 0);
+  if (r.position.size() != strip.atom_count() || r.broken.size() != strip.bond_count())
+    throw InputError(fmt::format("{}: frame {} has {} atoms and {} bonds, the strip {} and {}", path, frame,
+                                 r.position.size(), r.broken.size(), strip.atom_count(), strip.bond_count()));
+  auto field = [&](FrameField f) {
+    const std::string name = field_group(f) + "/value";
+    return h5::exists(file, name) ? read_frame_rows(file, name, frame, path) : std::vector<double>{};
+  };
+  r.velocity = as_vectors(field(FrameField::velocity));
+  r.kinetic_energy = field(FrameField::kinetic_energy);
+  const auto sigma = field(FrameField::stress);
+  for (std::size_t i = 0; i + 2 < sigma.size(); i += 3) r.stress.push_back({sigma[i], sigma[i + 1], sigma[i + 2]});
+  return r;
+}
 
 }  // namespace crnfrac

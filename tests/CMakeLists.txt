@@ -44,5 +44,6 @@ foreach(script ${cli_tests})
   set(work ${CMAKE_CURRENT_BINARY_DIR}/work/cli_${name})
   file(MAKE_DIRECTORY ${work})
   add_test(NAME cli_${name} COMMAND bash ${script} WORKING_DIRECTORY ${work})
-  set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli)
+  # exit 77: skipped (a tool the test needs is missing), reported by ctest as such
+  set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli SKIP_RETURN_CODE 77)
 endforeach()

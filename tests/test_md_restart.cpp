@@ -75,7 +75,11 @@ TEST(MdRestart, FramesHoldTheAtomsInGlobalOrder) {
     const auto frames = h5::read_doubles(f, "/particles/network/position/value", "frames.h5");
     const std::size_t n = run.state.position.size();
     ASSERT_EQ(frames.size() % (2 * n), 0u);
-    EXPECT_EQ(0, std::memcmp(frames.data() + frames.size() - 2 * n, run.state.position.data(), n * sizeof(Vec2)));
+    // frames store float32 positions (frame_precision = "single")
+    for (std::size_t i = 0; i < n; ++i) {
+      ASSERT_EQ(frames[frames.size() - 2 * n + 2 * i], static_cast<double>(static_cast<float>(run.state.position[i].x))) << i;
+      ASSERT_EQ(frames[frames.size() - 2 * n + 2 * i + 1], static_cast<double>(static_cast<float>(run.state.position[i].y))) << i;
+    }
   }
 }
 

@@ -11,6 +11,7 @@
 
 #include "crnfrac/elastic.hpp"
 #include "crnfrac/integrator.hpp"
+#include "crnfrac/run_io.hpp"
 #include "crnfrac/sample_io.hpp"
 
 namespace crnfrac {
@@ -43,6 +44,7 @@ struct FractureConfig {
   std::int64_t balance_every = 1000;      // steps between load-balance checks of the strips; 0: never
   double balance_threshold = 0.05;        // move the cuts when the slowest rank's compute time is this far over the mean
   bool force_dt = false;              // run even if dt exceeds the stability estimate (warn only)
+  FrameOptions frames;                // frame_fields, frame_compression, frame_precision (its model: set by the run)
 };
 
 // Every key a deck may hold, in documentation order.

@@ -3,9 +3,11 @@
 // driver, collective transfers; every rank writes the rows of the atoms it owns and the bonds it
 // counts), an XDMF companion for ParaView, and the restart checkpoints. The run file lives under
 // <path>.partial until the run ends, so a killed run never leaves a complete-looking file.
+// Layout: docs/file-format.md.
 #include <hdf5.h>
 #include <mpi.h>
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -45,17 +47,30 @@ struct BreakHistory {
 // Break times from break steps (-1: intact -> +inf).
 std::vector<double> break_times(const std::vector<std::int64_t>& break_step, double dt);
 
+// Optional per-atom fields of the frames, each a time-dependent element /particles/network/<name>.
+enum class FrameField { velocity, stress, kinetic_energy };
+const std::vector<std::string>& frame_field_names();  // in FrameField order: "velocity", "stress", "kinetic_energy"
+
+// How the frames are stored (deck keys frame_fields, frame_compression, frame_precision).
+struct FrameOptions {
+  std::vector<FrameField> fields;
+  int compression = 0;            // deflate level of the frame chunks, 0 (none) .. 9
+  bool double_precision = false;  // positions and fields as float64 instead of float32
+  Model model;                    // for the stress and the kinetic energy
+};
+
 class RunFile {
 public:
   // Collective. Creates <path>.partial, or (restart) reopens it (or a finished <path>) and drops
-  // frames past `frames`. Throws InputError if it cannot.
+  // frames past `frames`; a restart keeps the fields and precision of the file and refuses other
+  // fields. Throws InputError if it cannot.
   RunFile(const std::string& path, MPI_Comm comm, const Network& net, const Parameters& parameters, bool restart,
-          hsize_t frames);
+          hsize_t frames, const FrameOptions& options = {});
   ~RunFile();
   RunFile(const RunFile&) = delete;
   RunFile& operator=(const RunFile&) = delete;
 
-  void write_frame(const Dynamics& dynamics);  // collective: positions, broken flags, intact bonds
+  void write_frame(const Dynamics& dynamics);  // collective: positions, broken flags, the fields
   void flush();                                // collective: make the frames so far durable
   hsize_t frames() const { return frames_; }
   std::int64_t last_frame_step() const { return frame_step_.empty() ? -1 : frame_step_.back(); }
@@ -65,11 +80,15 @@ public:
   static std::string partial_name(const std::string& path) { return path + ".partial"; }
 
 private:
+  void write_values(const std::string& group, const std::vector<std::int32_t>& rows, const std::vector<double>& values,
+                    hsize_t cols);
+  void write_fields(const Dynamics& dynamics, const std::vector<std::int32_t>& rows);
   std::string path_;
   MPI_Comm comm_;
   hid_t file_ = H5I_INVALID_HID;
-  std::vector<Bond> bonds_;
-  std::size_t atoms_ = 0;
+  Network net_;                 // the strip (positions updated for the stress)
+  std::vector<Angle> angles_;   // derived only for the stress
+  FrameOptions options_;
   hsize_t frames_ = 0;
   std::vector<std::int64_t> frame_step_;
   std::vector<double> frame_time_;
@@ -105,5 +124,23 @@ struct RunRecord {
 };
 
 RunRecord read_run_record(const std::string& path);  // InputError if the file lacks any of it
+
+// A finished fracture run file (as opposed to a sample file): it has frames and a break history.
+bool is_run_file(const std::string& path);
+
+// One frame of a run file; the fields the run did not store are empty.
+struct RunFrame {
+  std::int64_t step = 0;
+  double time = 0;
+  Box box;
+  std::vector<Grip> grip;
+  std::vector<Vec2> position, velocity;
+  std::vector<std::uint8_t> broken;
+  std::vector<double> kinetic_energy;
+  std::vector<std::array<double, 3>> stress;  // xx, yy, xy
+};
+hsize_t run_frame_count(const std::string& path);
+// Frame `frame` (0-based; InputError naming the file and the range if there is no such frame).
+RunFrame read_run_frame(const std::string& path, hsize_t frame);
 
 }  // namespace crnfrac

@@ -1,5 +1,6 @@
 #include <petscsys.h>
 
+#include <algorithm>
 #include <cmath>
 #include <fstream>
 #include <limits>
@@ -8,6 +9,7 @@
 #include "cli/common.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/resistance.hpp"
+#include "crnfrac/run_io.hpp"
 #include "crnfrac/sample_io.hpp"
 
 namespace crnfrac::cli {
@@ -38,6 +40,38 @@ std::vector<std::int32_t> read_broken_bonds(const std::string& path) {
   return bonds;
 }
 
+CutRule cut_rule(const std::string& name) {
+  return name == "literal" ? CutRule::literal : name == "bisector" ? CutRule::bisector : CutRule::dual;
+}
+
+// R of one frame of a run file, from the frame's broken flags: the run's own R(t) computation
+// (resistance_history over the strip, default grid) at the frame's time with just those bonds
+// broken, so it equals the run's R(t) sample at that step.
+void run_frame_resistance(const std::string& path, std::int64_t frame_option, const std::string& rule, bool json) {
+  const RunRecord run = read_run_record(path);
+  const hsize_t frames = run_frame_count(path);
+  const hsize_t frame = frame_option < 0 ? frames - 1 : static_cast<hsize_t>(frame_option);
+  const RunFrame f = read_run_frame(path, frame);
+  std::vector<double> break_time(f.broken.size(), std::numeric_limits<double>::infinity());
+  std::int64_t broken = 0;
+  for (std::size_t b = 0; b < f.broken.size(); ++b)
+    if (f.broken[b]) break_time[b] = std::min(run.break_time[b], f.time), ++broken;
+  petsc_initialize();
+  const double start = MPI_Wtime();
+  const ResistanceHistory h = resistance_history(MPI_COMM_WORLD, run.reference, break_time, std::vector{f.time}, cut_rule(rule));
+  const double seconds = MPI_Wtime() - start, r = h.resistance.front(), r0 = h.intact_resistance;
+  if (json) {
+    auto finite = [](double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); };
+    print_json({{"frame", frame}, {"step", f.step}, {"time", f.time}, {"nx", h.grid.nx}, {"ny", h.grid.ny},
+                {"spacing", h.grid.spacing}, {"rule", rule}, {"broken_bonds", broken}, {"R", finite(r)}, {"R0", r0},
+                {"R_over_R0", finite(r / r0)}, {"ranks", mpi_size()}, {"solve_seconds", seconds}});
+  } else {
+    say("frame {} of {} (step {}, t = {:.6g}): {} broken bonds\n", frame, frames, f.step, f.time, broken);
+    say("grid {} x {} nodes, spacing {:.6g}, rule {}\n", h.grid.nx, h.grid.ny, h.grid.spacing, rule);
+    say("R    {:.15g}\nR0   {:.15g}\nR/R0 {:.15g}\n", r, r0, r / r0);
+  }
+}
+
 }  // namespace
 
 void add_resistance(CLI::App& app) {
@@ -45,10 +79,14 @@ void add_resistance(CLI::App& app) {
   struct Options {
     std::string input, broken, rule = "dual", petsc_options;
     double spacing = 0.0, cut_length = 0.0;
+    std::int64_t frame = -1;
     bool json = false;
   };
   auto opt = std::make_shared<Options>();
-  add_input_file(cmd, opt->input, "sample file (H5MD); its positions are the reference coordinates");
+  add_input_file(cmd, opt->input,
+                 "sample file (H5MD; its positions are the reference coordinates) or the run file of a fracture run");
+  cmd->add_option("--frame", opt->frame, "with a run file: the frame whose broken bonds cut the layer (default: the last)")
+      ->check(CLI::NonNegativeNumber);
   auto* broken = cmd->add_option("--broken", opt->broken, "file of broken bond indices, one per line")
                      ->check(CLI::ExistingFile);
   cmd->add_option("--cut-length", opt->cut_length, "cut the bonds crossing the midline with midpoint x < L")
@@ -63,6 +101,14 @@ void add_resistance(CLI::App& app) {
   cmd->add_option("--petsc-options", opt->petsc_options, "PETSc options, e.g. '-res_pc_type hypre -res_ksp_monitor'");
   cmd->add_flag("--json", opt->json, "print a JSON record");
   cmd->callback([opt] {
+    if (is_run_file(opt->input)) {
+      if (!opt->broken.empty() || opt->cut_length > 0.0 || opt->spacing > 0.0 || !opt->petsc_options.empty())
+        throw InputError(fmt::format("{}: a run file takes only --frame, --rule and --json (its frames say which bonds "
+                                     "are broken; the grid is the run's own)", opt->input));
+      run_frame_resistance(opt->input, opt->frame, opt->rule, opt->json);
+      return;
+    }
+    if (opt->frame >= 0) throw InputError(fmt::format("--frame: {} is not a run file", opt->input));
     const Sample sample = read_sample(opt->input);
     const Network& net = sample.network;
     if (net.bond_count() == 0) throw InputError(fmt::format("{}: the sample has no bonds", opt->input));
@@ -76,10 +122,7 @@ void add_resistance(CLI::App& app) {
       const double y_mid = grid.origin.y + 0.5 * (grid.ny - 1) * grid.spacing;
       broken = straight_cut_bonds(net, y_mid, opt->cut_length);
     }
-    const CutRule rule = opt->rule == "literal"    ? CutRule::literal
-                         : opt->rule == "bisector" ? CutRule::bisector
-                                                   : CutRule::dual;
-    const std::vector<Segment> cracks = crack_segments(net, broken, rule);
+    const std::vector<Segment> cracks = crack_segments(net, broken, cut_rule(opt->rule));
 
     petsc_initialize();
     if (!opt->petsc_options.empty() && PetscOptionsInsertString(nullptr, opt->petsc_options.c_str()) != 0)
