@@ -5,7 +5,7 @@ ParaView read (time steps, points, cells, the field arrays) as JSON.
 
   pvbatch tools/paraview-look.py demo_run.xmf --color stress_yy --png stress.png
   pvbatch tools/paraview-look.py demo_run.xmf --color speed --center 90 124 --span 80 --png speed.png
-  xvfb-run -a pvbatch tools/paraview-look.py ...   (where pvbatch has no offscreen display)
+  xvfb-run -a -s -noreset pvbatch tools/paraview-look.py ...   (without a display)
 
 --color: any point array of the run (stress_xx, stress_yy, stress_xy, kinetic_energy) or
 'speed' (|velocity|); the run must store it (deck key frame_fields).
@@ -92,7 +92,7 @@ def main():
             colored = Calculator(Input=atoms, ResultArrayName="speed", Function="mag(velocity)")
         dots = Show(colored, view)
         dots.SetRepresentationType("Points")
-        dots.PointSize = 3 if args.span else 2
+        dots.PointSize = 7 if args.span else 3
         ColorBy(dots, ("POINTS", args.color))
         lut = GetColorTransferFunction(args.color)
         lut.ApplyPreset("Cool to Warm" if args.color.startswith("stress") else "Inferno (matplotlib)", True)
@@ -104,17 +104,15 @@ def main():
         bar.ComponentTitle = ""
         bar.TitleColor = bar.LabelColor = [0, 0, 0]
         dots.SetScalarBarVisibility(view, True)
-        view.ResetCamera()
-        camera = view.GetActiveCamera()
-        if args.center:
-            x, y = args.center
-            camera.SetFocalPoint(x, y, 0)
-            camera.SetPosition(x, y, 1000)
+        Render(view)  # the first render resets the camera: place it afterwards
+        xmin, xmax, ymin, ymax = atom_data.GetBounds()[:4]
+        x, y = args.center if args.center else (0.5 * (xmin + xmax), 0.5 * (ymin + ymax))
+        span = args.span or 1.05 * max(xmax - xmin, (ymax - ymin) * args.size[0] / args.size[1])
+        view.CameraPosition, view.CameraFocalPoint, view.CameraViewUp = [x, y, 1000], [x, y, 0], [0, 1, 0]
         view.CameraParallelProjection = 1
-        if args.span:
-            view.CameraParallelScale = 0.5 * args.span * args.size[1] / args.size[0]
+        view.CameraParallelScale = 0.5 * span * args.size[1] / args.size[0]
         Render(view)
-        SaveScreenshot(args.png, view, ImageResolution=args.size)
+        SaveScreenshot(args.png, view, ImageResolution=args.size, CompressionLevel="9")
 
 
 if __name__ == "__main__":
