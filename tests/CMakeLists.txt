@@ -47,3 +47,5 @@ foreach(script ${cli_tests})
   # exit 77: skipped (a tool the test needs is missing), reported by ctest as such
   set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli SKIP_RETURN_CODE 77)
 endforeach()
+# slurm.sh starts a one-node Slurm and uses its CPUs; it skips (77) where the daemons cannot start.
+set_tests_properties(cli_slurm PROPERTIES LABELS "cli;slurm" SKIP_RETURN_CODE 77 PROCESSORS 2)
