@@ -271,6 +271,23 @@ void ObservableSeries::truncate(std::size_t n) {
   for (auto* v : {&time, &kinetic, &potential, &dissipated, &removed_at_breaks, &total, &tip_x}) v->resize(std::min(v->size(), n));
 }
 
+namespace {
+
+// Why a restart with `wanted` cannot continue the frames of `path` (a restart keeps the fields of
+// the run it continues), if it cannot. Serial, read-only.
+std::optional<std::string> frame_fields_mismatch(const std::string& path, const std::vector<FrameField>& wanted) {
+  h5::Handle file = h5::open_file(path);
+  for (FrameField field : kAllFields) {
+    const bool stored = h5::exists(file, field_group(field) + "/value");
+    if (stored != (std::find(wanted.begin(), wanted.end(), field) != wanted.end()))
+      return fmt::format("frame_fields: the interrupted run {} {} '{}'; a restart keeps its frame fields", path,
+                         stored ? "stores" : "does not store", frame_field_names()[static_cast<int>(field)]);
+  }
+  return std::nullopt;
+}
+
+}  // namespace
+
 const std::vector<std::string>& frame_field_names() {
   static const std::vector<std::string> names{"velocity", "stress", "kinetic_energy"};
   return names;
@@ -288,11 +305,13 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
     angles_ = derive_angles(net);
   if (restart) {
     std::optional<std::string> error;
-    if (is_root(comm) && !std::filesystem::exists(partial)) {
-      if (std::filesystem::exists(path))
-        std::filesystem::rename(path, partial);  // continue a finished run
-      else
+    if (is_root(comm)) {
+      const bool finished = !std::filesystem::exists(partial) && std::filesystem::exists(path);
+      if (!finished && !std::filesystem::exists(partial))
         error = fmt::format("{}: --restart needs the run file of the interrupted run ({} or {})", path, partial, path);
+      else
+        error = frame_fields_mismatch(finished ? path : partial, options.fields);
+      if (finished && !error) std::filesystem::rename(path, partial);  // continue a finished run
     }
     raise_if_any(comm, error);
     file_ = H5Fopen(partial.c_str(), H5F_ACC_RDWR, fapl);
@@ -312,14 +331,7 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
     frame_time_.assign(times.begin(), times.begin() + frames);
     std::vector<std::string> series{std::string(kPosition) + "/value", std::string(kPosition) + "/step",
                                     std::string(kPosition) + "/time", std::string(kBroken) + "/value"};
-    for (FrameField field : kAllFields) {
-      const bool stored = h5::exists(file_, field_group(field) + "/value");
-      const bool wanted = std::find(options.fields.begin(), options.fields.end(), field) != options.fields.end();
-      if (stored != wanted)
-        throw InputError(fmt::format("frame_fields: the interrupted run {} '{}'; a restart keeps its frame fields", partial,
-                                     stored ? "stores" : "does not store", frame_field_names()[static_cast<int>(field)]));
-      if (stored) series.push_back(field_group(field) + "/value");
-    }
+    for (FrameField field : options.fields) series.push_back(field_group(field) + "/value");
     for (const std::string& name : series) extend(file_, name, frames);
     auto set = check(H5Dopen2(file_, (std::string(kPosition) + "/value").c_str(), H5P_DEFAULT), "open the positions", H5Dclose);
     auto type = check(H5Dget_type(set), "datatype", H5Tclose);

@@ -60,6 +60,29 @@ if grep -q 'Name="broken" Center="Cell"' run1.xmf && grep -q 'run1.h5:/connectiv
   echo "ok   XDMF: one bond topology, broken cell data, 5 point arrays per frame"
 else fail "XDMF companion"; fi
 
+# A run with fields stopped after its checkpoint at step 400 and restarted ends with the same frames;
+# a restart asking for other fields is refused.
+with_checkpoints=(--set "$fields" --set checkpoint_every=200)
+"${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" "${with_checkpoints[@]}" --set steps=500 -o resumed.h5 2>/dev/null >/dev/null
+"${mpirun[@]}" "$CRNFRAC" fracture "${common[@]}" "${with_checkpoints[@]}" -o resumed.h5 --restart 2>/dev/null >/dev/null
+if $py - <<'PY'
+import h5py, numpy as np
+whole, resumed = h5py.File("run2.h5"), h5py.File("resumed.h5")
+for name in ("/particles/network/position/value", "/particles/network/stress/value", "/particles/network/velocity/value",
+             "/particles/network/kinetic_energy/value", "/connectivity/broken/value", "/particles/network/stress/step"):
+    assert np.array_equal(whole[name][:], resumed[name][:]), name
+print("ok   restart: the frames and fields of the resumed run equal the uninterrupted run's")
+PY
+then :; else fail "restart with frame fields"; fi
+status=0
+"$CRNFRAC" fracture "${common[@]}" --set checkpoint_every=200 --set 'frame_fields=["velocity"]' -o resumed.h5 --restart \
+  2>restart_fields.txt >/dev/null || status=$?
+[[ $status == 2 ]] && grep -q "frame_fields: the interrupted run resumed.h5 stores 'stress'" restart_fields.txt ||
+  fail "restart with other fields: exit $status, $(tail -1 restart_fields.txt)"
+[[ -e resumed.h5 && ! -e resumed.h5.partial ]] || fail "a refused restart moved the finished run file"
+$py -c 'import h5py; f = h5py.File("resumed.h5"); assert "observables/resistance" in f and f["connectivity/break_time"].size' ||
+  fail "a refused restart damaged the finished run file"
+
 # R of frames 2 (step 200) and 6 (step 600, the default: the last) against the run's R(t).
 "$CRNFRAC" resistance run1.h5 --frame 2 --json >r_frame2.json
 "${mpirun[@]}" "$CRNFRAC" resistance run1.h5 --frame 2 --json >r_frame2_np2.json
