@@ -434,7 +434,10 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
     dyn->restore(resume.state);
     series = resume.series;
   }
-  RunFile file(output, comm, net, run_parameters(config, scales, partition, ranks), restart, restart ? resume.frames : 0);
+  FrameOptions frame_options = config.frames;
+  frame_options.model = config.model;  // the stress and kinetic-energy fields use the run's model
+  RunFile file(output, comm, net, run_parameters(config, scales, partition, ranks), restart, restart ? resume.frames : 0,
+               frame_options);
 
   FractureResult result;
   StopRule stop(config, scales, series);

@@ -44,7 +44,8 @@ foreach(script ${cli_tests})
   set(work ${CMAKE_CURRENT_BINARY_DIR}/work/cli_${name})
   file(MAKE_DIRECTORY ${work})
   add_test(NAME cli_${name} COMMAND bash ${script} WORKING_DIRECTORY ${work})
-  set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli)
+  # exit 77: skipped (a tool the test needs is missing), reported by ctest as such
+  set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli SKIP_RETURN_CODE 77)
 endforeach()
 # slurm.sh starts a one-node Slurm and uses its CPUs; it skips (77) where the daemons cannot start.
 set_tests_properties(cli_slurm PROPERTIES LABELS "cli;slurm" SKIP_RETURN_CODE 77 PROCESSORS 2)

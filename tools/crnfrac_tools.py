@@ -73,10 +73,11 @@ def frame_count(f):
 
 def read_frame(f, index):
     """Frame `index` (negative: from the end) of an open run file: its step, time, positions
-    [N][2] and broken flags [M] (bool). The one place that knows how frames are stored."""
+    [N][2] (float64; frames may store float32) and broken flags [M] (bool). The one place that
+    knows how frames are stored."""
     position = f["/particles/network/position"]
-    return Frame(int(position["step"][index]), float(position["time"][index]), position["value"][index],
-                 f["/connectivity/broken/value"][index].astype(bool))
+    return Frame(int(position["step"][index]), float(position["time"][index]),
+                 position["value"][index].astype(np.float64), f["/connectivity/broken/value"][index].astype(bool))
 
 
 def run_box(f):
