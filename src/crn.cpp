@@ -70,6 +70,11 @@ void validate(const CrnOptions& o, const Model& model) {
     positive(f->k_soft, "relax.reject_stiffness");
   }
   positive(o.final_force_tolerance, "relax.final_force_tolerance");
+  if (s.long_bond_rounds < 0 || s.long_bond_rounds > 1000)
+    throw InputError(fmt::format("schedule.long_bond_rounds = {}: must be in [0, 1000] (0: no long-bond pass)", s.long_bond_rounds));
+  if (!(s.long_bond_length >= 1.0 && s.long_bond_length < model.break_ratio))
+    throw InputError(fmt::format("schedule.long_bond_length = {}: must be in [1, break_ratio = {}) bond lengths a",
+                                 s.long_bond_length, model.break_ratio));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -152,7 +157,14 @@ bool SwitchMonteCarlo::planar(const LocalTerms& terms, std::span<const Vec2> x) 
   return true;
 }
 
-SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, double kT, double u) {
+double SwitchMonteCarlo::longest_bond(const LocalTerms& terms, std::span<const Vec2> x) const {
+  double longest = 0.0;
+  for (const auto& [i, j] : terms.bonds) longest = std::max(longest, norm(net_.box().minimum_image(x[j] - x[i])));
+  return longest;
+}
+
+SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, double kT, double u, Acceptance acceptance) {
+  if (acceptance == Acceptance::shortening) kT = 0.0;
   SwitchAttempt out;
   Switch s;
   out.verdict = net_.check(atom, slot, left, options_.rules, s);
@@ -193,6 +205,10 @@ SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, 
   out.gave_up = r.gave_up;
   out.delta_energy = r.energy - e_before;
   out.accepted = !r.gave_up && out.delta_energy < threshold;
+  if (out.accepted && acceptance == Acceptance::shortening && longest_bond(after_, x_after_) >= longest_bond(before_, x_before_)) {
+    out.accepted = false;
+    out.lengthened = true;
+  }
   if (out.accepted && !planar(after_, x_after_)) {
     out.accepted = false;
     out.crossing = true;
@@ -272,12 +288,12 @@ struct Counters {
 // Option values that a resumed run must share with the run that wrote the checkpoint.
 std::string fingerprint(const CrnOptions& o, const Model& m) {
   const CrnSchedule& s = o.schedule;
-  return fmt::format("{} {} {} {} {} {} {:a} {} {:a} {:a} {} {:a} {:a} {:a} {:a} {:a} {:a} {} {:a} {:a} {:a} | {:a} {:a} {:a} {:a}",
+  return fmt::format("{} {} {} {} {} {} {:a} {} {:a} {:a} {} {:a} {:a} {:a} {:a} {:a} {:a} {} {:a} {:a} {:a} {} {:a} | {:a} {:a} {:a} {:a}",
                      o.width, o.length, o.seed, o.rules.min_ring, o.rules.max_ring, o.local_radius,
                      o.local_fire.force_tolerance, o.local_fire.max_steps, o.local_fire.k_soft, o.global_relax_every,
                      o.global_fire.max_steps, o.global_fire.force_tolerance, o.final_force_tolerance, s.kT_randomise,
                      s.randomise_switches, s.randomise_attempt_limit, s.kT_final, s.cooling_stages, s.stage_attempts,
-                     s.quench_attempts, o.local_fire.dt_max, m.a, m.k_r, m.k_theta, m.cos_theta0);
+                     s.quench_attempts, o.local_fire.dt_max, s.long_bond_rounds, s.long_bond_length, m.a, m.k_r, m.k_theta, m.cos_theta0);
 }
 
 constexpr const char* kCheckpointMagic = "crnfrac-www-checkpoint-1";
@@ -339,58 +355,87 @@ SwitchNetwork read_checkpoint(const std::string& path, const std::string& print,
   return SwitchNetwork(box, std::move(positions), std::move(neighbours));
 }
 
-}  // namespace
+// Wall and CPU time since the start of this session (CPU too: the machine may be shared).
+struct Clocks {
+  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
+  std::clock_t cpu_start = std::clock();
+  double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); }
+  double cpu_seconds() const { return static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC; }
+};
 
-CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnRun& run) {
-  validate(options, model);
-  using Clock = std::chrono::steady_clock;
-  const auto start = Clock::now();
-  const std::clock_t cpu_start = std::clock();  // CPU time too: the machine may be shared
-  const std::string print = fingerprint(options, model);
-  std::mt19937_64 rng(options.seed);
+// The Monte Carlo part of one generation: the network, its mover, the plan and the counters.
+struct Generation {
+  Clocks clocks;
+  const CrnOptions& options;
+  const CrnRun& run;
+  const std::string print;
+  std::mt19937_64 rng;
   Counters k;
-  SwitchNetwork net = run.resume ? read_checkpoint(run.checkpoint, print, rng, k)
-                                 : SwitchNetwork(make_honeycomb({.width = options.width, .length = options.length,
-                                                                 .periodic_y = true, .a = model.a}));
-  const auto n = static_cast<std::int64_t>(net.atom_count());
-  const std::vector<Stage> plan = stages(options, net.atom_count());
-  SwitchMonteCarlo mc(net, model, options);
-  const auto global_every = std::max<std::int64_t>(1, std::llround(options.global_relax_every * static_cast<double>(n)));
-  double energy = mc.energy();  // for progress lines only
-  double global_cpu = 0.0;       // CPU time of the periodic global relaxations (this session)
-
-  auto seconds = [&] { return std::chrono::duration<double>(Clock::now() - start).count(); };
-  double next_progress = run.progress_seconds, next_checkpoint = run.checkpoint_seconds;
+  SwitchNetwork net;
+  std::vector<Stage> plan;
+  SwitchMonteCarlo mc;
+  double energy = 0.0;      // for progress lines only
+  double global_cpu = 0.0;  // CPU time of the periodic global relaxations (this session)
   std::int64_t window_attempts = 0, window_accepts = 0;
-  auto report = [&] {
-    if (!run.progress) return;
-    const auto& h = net.histogram();
-    auto p = [&](std::size_t size) { return size < h.size() ? static_cast<double>(h[size]) / net.ring_count() : 0.0; };
-    // Planned attempts: the randomisation estimated from its acceptance so far.
-    double planned = 0.0, done = 0.0;
-    for (std::size_t s = 0; s < plan.size(); ++s) {
-      double len = static_cast<double>(plan[s].attempt_limit);
-      if (plan[s].accept_target >= 0 && k.accepts > 0 && s == 0)
-        len = std::min(len, plan[s].accept_target * static_cast<double>(std::max<std::int64_t>(k.attempts, 1)) /
-                                static_cast<double>(std::max<std::int64_t>(k.stage == 0 ? k.stage_accepts : k.accepts, 1)));
-      planned += len;
-      if (static_cast<std::int64_t>(s) < k.stage) done += len;
-    }
-    done += static_cast<double>(k.stage_attempts);
-    const double t = seconds(), eta = done > 0.0 ? t * (planned - done) / done : 0.0;
-    run.progress(fmt::format("generate: stage {}/{} kT {:.4f} | attempts {} accepted {} ({:.1f}% now) | E/atom {:.5f} | "
-                             "P4 {:.3f} P5 {:.3f} P6 {:.3f} P7 {:.3f} P8 {:.3f} | {:.0f} s, ETA {:.0f} s",
-                             k.stage + 1, plan.size(), plan[std::min<std::size_t>(k.stage, plan.size() - 1)].kT, k.attempts,
-                             k.accepts, window_attempts ? 100.0 * window_accepts / window_attempts : 0.0, energy / n, p(4),
-                             p(5), p(6), p(7), p(8), t, std::max(eta, 0.0)));
-    window_attempts = window_accepts = 0;
-  };
 
+  Generation(const CrnOptions& o, const Model& model, const CrnRun& r)
+      : options(o), run(r), print(fingerprint(o, model)), rng(o.seed),
+        net(r.resume ? read_checkpoint(r.checkpoint, print, rng, k)
+                     : SwitchNetwork(make_honeycomb({.width = o.width, .length = o.length, .periodic_y = true, .a = model.a}))),
+        plan(stages(o, net.atom_count())), mc(net, model, o), energy(mc.energy()) {}
+
+  std::int64_t atoms() const { return static_cast<std::int64_t>(net.atom_count()); }
+  void report();
+  void anneal();
+  void relax_if_due();
+};
+
+// One progress line: stage, acceptance, energy, ring fractions, time and an ETA from the plan.
+void Generation::report() {
+  if (!run.progress) return;
+  const auto& h = net.histogram();
+  auto p = [&](std::size_t size) { return size < h.size() ? static_cast<double>(h[size]) / net.ring_count() : 0.0; };
+  // Planned attempts: the randomisation estimated from its acceptance so far.
+  double planned = 0.0, done = 0.0;
+  for (std::size_t s = 0; s < plan.size(); ++s) {
+    double len = static_cast<double>(plan[s].attempt_limit);
+    if (plan[s].accept_target >= 0 && k.accepts > 0 && s == 0)
+      len = std::min(len, plan[s].accept_target * static_cast<double>(std::max<std::int64_t>(k.attempts, 1)) /
+                              static_cast<double>(std::max<std::int64_t>(k.stage == 0 ? k.stage_accepts : k.accepts, 1)));
+    planned += len;
+    if (static_cast<std::int64_t>(s) < k.stage) done += len;
+  }
+  done += static_cast<double>(k.stage_attempts);
+  const double t = clocks.seconds(), eta = done > 0.0 ? t * (planned - done) / done : 0.0;
+  run.progress(fmt::format("generate: stage {}/{} kT {:.4f} | attempts {} accepted {} ({:.1f}% now) | E/atom {:.5f} | "
+                           "P4 {:.3f} P5 {:.3f} P6 {:.3f} P7 {:.3f} P8 {:.3f} | {:.0f} s, ETA {:.0f} s",
+                           k.stage + 1, plan.size(), plan[std::min<std::size_t>(k.stage, plan.size() - 1)].kT, k.attempts,
+                           k.accepts, window_attempts ? 100.0 * window_accepts / window_attempts : 0.0, energy / atoms(),
+                           p(4), p(5), p(6), p(7), p(8), t, std::max(eta, 0.0)));
+  window_attempts = window_accepts = 0;
+}
+
+// The periodic global relaxation, every global_every x N accepted switches.
+void Generation::relax_if_due() {
+  const auto every = std::max<std::int64_t>(1, std::llround(options.global_relax_every * static_cast<double>(atoms())));
+  if (++k.since_global < every) return;
+  const std::clock_t before = std::clock();
+  energy = mc.relax_globally();
+  global_cpu += static_cast<double>(std::clock() - before) / CLOCKS_PER_SEC;
+  k.since_global = 0;
+  ++k.global_relaxations;
+}
+
+// Randomisation, cooling and T = 0 quench: the Metropolis stages of the plan, with progress
+// lines and checkpoints on wall-time intervals.
+void Generation::anneal() {
+  const auto n = static_cast<std::uint64_t>(atoms());
+  double next_progress = run.progress_seconds, next_checkpoint = run.checkpoint_seconds;
   for (; k.stage < static_cast<std::int64_t>(plan.size()); ++k.stage, k.stage_attempts = k.stage_accepts = 0) {
     const Stage& st = plan[k.stage];
     while (k.stage_attempts < st.attempt_limit && (st.accept_target < 0 || k.stage_accepts < st.accept_target)) {
       const std::uint64_t pick = rng(), draw = rng();
-      const auto atom = static_cast<std::int32_t>(((pick >> 32) * static_cast<std::uint64_t>(n)) >> 32);
+      const auto atom = static_cast<std::int32_t>(((pick >> 32) * n) >> 32);
       const int slot = static_cast<int>((pick & 0xffff) % 3);
       const bool left = ((pick >> 16) & 1) != 0;
       const double u = static_cast<double>((draw >> 11) + 1) * 0x1.0p-53;
@@ -408,16 +453,10 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
         ++k.stage_accepts;
         ++window_accepts;
         energy += a.delta_energy;
-        if (++k.since_global >= global_every) {
-          const std::clock_t before = std::clock();
-          energy = mc.relax_globally();
-          global_cpu += static_cast<double>(std::clock() - before) / CLOCKS_PER_SEC;
-          k.since_global = 0;
-          ++k.global_relaxations;
-        }
+        relax_if_due();
       }
       if ((k.attempts & 255) == 0) {
-        const double t = seconds();
+        const double t = clocks.seconds();
         if (t >= next_progress) {
           report();
           next_progress = t + run.progress_seconds;
@@ -430,20 +469,91 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
     }
   }
   report();
-  const double mc_seconds = seconds();
-  const double mc_cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+}
 
-  // Closing relaxation: positions at fixed box, then positions and box to zero stress.
-  mc.relax_globally();
-  CrnResult result;
-  result.torus = net.network();
-  const RelaxResult final_relax = relax(result.torus, derive_angles(result.torus), model,
-                                        {.force_tolerance = options.final_force_tolerance, .relax_box = true});
-  for (Vec2& x : result.torus.position)
-    x = {wrap(x.x, result.torus.box.length.x), wrap(x.y, result.torus.box.length.y)};
+struct LongBondPass {
+  std::int64_t rounds = 0, targets = 0, attempts = 0, accepted = 0, lengthened = 0;
+  double longest_before = 0.0;  // longest bond / a when the pass began
+};
 
+// Bonds i < j of the network longer than `length`, longest first (ties by atom ids).
+std::vector<std::pair<double, std::array<std::int32_t, 2>>> long_bonds(const SwitchNetwork& net, double length) {
+  std::vector<std::pair<double, std::array<std::int32_t, 2>>> out;
+  const auto n = static_cast<std::int32_t>(net.atom_count());
+  for (std::int32_t i = 0; i < n; ++i)
+    for (std::int32_t j : net.neighbours(i))
+      if (i < j)
+        if (const double r = norm(net.box().minimum_image(net.positions()[j] - net.positions()[i])); r > length)
+          out.push_back({r, {i, j}});
+  std::sort(out.begin(), out.end(), [](const auto& p, const auto& q) { return p.first != q.first ? p.first > q.first : p.second < q.second; });
+  return out;
+}
+
+// Bond i-j first, then the 4 bonds that share an atom with it, then the 8 bonds one further
+// out: each once, as (atom, neighbour), in a fixed order.
+std::vector<std::pair<std::int32_t, std::int32_t>> nearby_bonds(const SwitchNetwork& net, std::int32_t i, std::int32_t j) {
+  std::vector<std::pair<std::int32_t, std::int32_t>> bonds{{i, j}};
+  auto known = [&](std::int32_t u, std::int32_t v) {
+    return std::any_of(bonds.begin(), bonds.end(), [&](const auto& b) { return (b.first == u && b.second == v) || (b.first == v && b.second == u); });
+  };
+  for (std::size_t shell = 0, begin = 0; shell < 2; ++shell) {
+    const std::size_t end = bonds.size();
+    for (std::size_t k = begin; k < end; ++k)
+      for (std::int32_t atom : {bonds[k].first, bonds[k].second})
+        for (std::int32_t other : net.neighbours(atom))
+          if (!known(atom, other)) bonds.push_back({atom, other});
+    begin = end;
+  }
+  return bonds;
+}
+
+// The targeted T = 0 pass (CrnSchedule::long_bond_rounds): for each long bond, longest first,
+// the switches of the bond and of the 12 bonds within two bonds of it (both trans pairs) are tried in a
+// fixed order until one lowers the energy and shortens the longest bond of its region.
+// Deterministic (no random numbers), so a resumed run repeats it exactly.
+LongBondPass shorten_long_bonds(SwitchNetwork& net, SwitchMonteCarlo& mc, const CrnOptions& o, double a) {
+  LongBondPass pass;
+  const double length = o.schedule.long_bond_length * a;
+  for (; pass.rounds < o.schedule.long_bond_rounds; ++pass.rounds) {
+    mc.relax_globally();
+    const auto targets = long_bonds(net, length);
+    if (pass.rounds == 0) pass.longest_before = targets.empty() ? 0.0 : targets.front().first / a;
+    std::int64_t accepted = 0;
+    for (const auto& [r0, bond] : targets) {
+      const auto [i, j] = bond;
+      const int slot = net.slot_of(i, j);
+      if (slot < 0 || norm(net.box().minimum_image(net.positions()[j] - net.positions()[i])) <= length) continue;
+      ++pass.targets;
+      const auto candidates = nearby_bonds(net, i, j);
+      for (const auto& [u, v] : candidates) {
+        bool done = false;
+        for (bool left : {true, false}) {
+          const SwitchAttempt t = mc.attempt(u, net.slot_of(u, v), left, 0.0, 1.0, Acceptance::shortening);
+          pass.attempts += t.relaxed;
+          pass.lengthened += t.lengthened;
+          if ((done = t.accepted)) break;
+        }
+        if (done) {
+          ++accepted;
+          break;
+        }
+      }
+    }
+    pass.accepted += accepted;
+    if (accepted == 0) break;
+  }
+  return pass;
+}
+
+double longest_bond_over_a(const Network& net, double a) {
+  double longest = 0.0;
+  for (const Bond& b : net.bonds) longest = std::max(longest, norm(net.box.minimum_image(net.position[b[1]] - net.position[b[0]])));
+  return longest / a;
+}
+
+Parameters figures(const Counters& k, const LongBondPass& pass, const RelaxResult& final_relax, const Network& torus, double a) {
   const char* verdict_names[6] = {"ok", "small_ring", "large_ring", "duplicate_bond", "adjacent_far_rings", "degenerate"};
-  Parameters& f = result.figures;
+  Parameters f;
   f["attempts"] = k.attempts;
   f["accepted"] = k.accepts;
   for (std::size_t v = 1; v < 6; ++v) f[fmt::format("rejected_{}", verdict_names[v])] = k.verdicts[v];
@@ -452,14 +562,45 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
   f["rejected_crossing"] = k.crossing;
   f["mean_local_relax_steps"] = k.relaxed ? static_cast<double>(k.relax_steps) / k.relaxed : 0.0;
   f["global_relaxations"] = k.global_relaxations;
+  f["long_bond_pass_rounds"] = pass.rounds;
+  f["long_bond_pass_targets"] = pass.targets;
+  f["long_bond_pass_attempts"] = pass.attempts;
+  f["long_bond_pass_accepted"] = pass.accepted;
+  f["long_bond_pass_rejected_lengthened"] = pass.lengthened;
+  f["longest_bond_before_pass"] = pass.longest_before;
+  f["longest_bond"] = longest_bond_over_a(torus, a);
   f["final_relax_steps"] = std::int64_t{final_relax.steps};
   f["final_relax_converged"] = std::int64_t{final_relax.converged};
   f["final_max_force"] = final_relax.max_force;
+  return f;
+}
+
+}  // namespace
+
+CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnRun& run) {
+  validate(options, model);
+  Generation g(options, model, run);
+  g.anneal();
+  const double mc_seconds = g.clocks.seconds(), mc_cpu_seconds = g.clocks.cpu_seconds();
+  const LongBondPass pass = shorten_long_bonds(g.net, g.mc, options, model.a);
+  if (run.progress && options.schedule.long_bond_rounds > 0)
+    run.progress(fmt::format("generate: long-bond pass: {} rounds, {} targets, {} of {} switches kept (longest bond {:.4f} a before)",
+                             pass.rounds, pass.targets, pass.accepted, pass.attempts, pass.longest_before));
+
+  // Closing relaxation: positions at fixed box, then positions and box to zero stress.
+  g.mc.relax_globally();
+  CrnResult result;
+  result.torus = g.net.network();
+  const RelaxResult final_relax = relax(result.torus, derive_angles(result.torus), model,
+                                        {.force_tolerance = options.final_force_tolerance, .relax_box = true});
+  for (Vec2& x : result.torus.position)
+    x = {wrap(x.x, result.torus.box.length.x), wrap(x.y, result.torus.box.length.y)};
+  result.figures = figures(g.k, pass, final_relax, result.torus, model.a);
   result.mc_seconds = mc_seconds;
   result.mc_cpu_seconds = mc_cpu_seconds;
-  result.global_relax_cpu_seconds = global_cpu;
-  result.seconds = seconds();
-  result.cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
+  result.global_relax_cpu_seconds = g.global_cpu;
+  result.seconds = g.clocks.seconds();
+  result.cpu_seconds = g.clocks.cpu_seconds();
   return result;
 }
 

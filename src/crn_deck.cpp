@@ -54,7 +54,9 @@ void read_crn_deck(const std::string& path, CrnOptions& o, Model& m) {
         {"kT_final", real(s.kT_final)},
         {"cooling_stages", integer(s.cooling_stages)},
         {"stage_attempts", real(s.stage_attempts)},
-        {"quench_attempts", real(s.quench_attempts)}}},
+        {"quench_attempts", real(s.quench_attempts)},
+        {"long_bond_rounds", integer(s.long_bond_rounds)},
+        {"long_bond_length", real(s.long_bond_length)}}},
       {"model", {{"a", real(m.a)}, {"k_r", real(m.k_r)}, {"k_theta", real(m.k_theta)}}},
   };
   auto allowed = [&] {

@@ -283,6 +283,25 @@ TEST(Generate, ResumeFromCheckpointIsBitwiseIdentical) {
   std::remove(file.c_str());
 }
 
+// The targeted T = 0 pass after the same anneal (it draws no random numbers): the longest bond
+// gets shorter, the energy lower, and the network stays a valid planar 3-coordinated map.
+TEST(Generate, LongBondPassShortensTheLongestBond) {
+  CrnOptions off = small_options();
+  off.schedule.long_bond_rounds = 0;
+  CrnOptions on = off;
+  on.schedule.long_bond_rounds = 10;
+  on.schedule.long_bond_length = 1.02;
+  const CrnResult plain = generate_crn(off, Model{}), passed = generate_crn(on, Model{});
+  EXPECT_GT(std::get<std::int64_t>(passed.figures.at("long_bond_pass_accepted")), 0);
+  EXPECT_EQ(std::get<std::int64_t>(plain.figures.at("long_bond_pass_accepted")), 0);
+  EXPECT_LT(std::get<double>(passed.figures.at("longest_bond")), std::get<double>(plain.figures.at("longest_bond")) - 0.01);
+  const RingStatistics a = ring_statistics(plain.torus, Model{}), b = ring_statistics(passed.torus, Model{});
+  EXPECT_LT(b.energy_per_atom, a.energy_per_atom);
+  EXPECT_DOUBLE_EQ(b.mean, 6.0);
+  EXPECT_EQ(b.coordination[3], static_cast<std::int64_t>(passed.torus.atom_count()));
+  EXPECT_EQ(b.crossing_bonds, 0);
+}
+
 TEST(Strip, HoneycombSeamCutMakesGripRows) {
   Network net = make_honeycomb({.width = 16, .length = 10, .periodic_y = true});
   const std::size_t bonds = net.bond_count();
@@ -319,6 +338,9 @@ TEST(Options, ImpossibleInputIsRejected) {
   bad([](CrnOptions& o) { o.schedule.kT_final = 1.0; });  // "cooling" upwards never reaches kT_final
   bad([](CrnOptions& o) { o.schedule.cooling_stages = 0; });
   bad([](CrnOptions& o) { o.schedule.kT_randomise = -1.0; });
+  bad([](CrnOptions& o) { o.schedule.long_bond_rounds = -1; });
+  bad([](CrnOptions& o) { o.schedule.long_bond_length = 0.9; });   // shorter than a: every bond
+  bad([](CrnOptions& o) { o.schedule.long_bond_length = 1.25; });  // a bond that long is broken
 }
 
 TEST(Options, DeckSetsKnownKeysAndRejectsUnknownOnes) {

@@ -23,6 +23,11 @@ struct CrnSchedule {
   int cooling_stages = 2;          // geometric steps from kT_randomise (exclusive) to kT_final
   double stage_attempts = 0.1;     // attempted switches per atom per cooling stage
   double quench_attempts = 0.1;    // attempted switches per atom at T = 0
+  // Targeted T = 0 pass after the quench: rounds over the bonds longer than long_bond_length x a,
+  // longest first, trying the switches of each bond and of the 12 bonds within two bonds of it; a switch is
+  // kept only if it lowers the energy and shortens the longest bond of its region. 0 rounds: off.
+  int long_bond_rounds = 0;
+  double long_bond_length = 1.06;
 };
 
 struct CrnOptions {
@@ -69,13 +74,19 @@ struct SwitchAttempt {
   bool gave_up = false;      // early rejection during relaxation
   bool crossing = false;     // rejected as non-planar after relaxing
   double delta_energy = 0.0; // relaxed local energy change (when relaxed and not given up)
+  bool lengthened = false;   // rejected: the region's longest bond did not get shorter (shortening only)
   int steps = 0;
 };
+
+// metropolis: the WWW rule. shortening: T = 0, and the longest bond of the relaxed region must
+// also be shorter than before (the targeted long-bond pass).
+enum class Acceptance { metropolis, shortening };
 
 class SwitchMonteCarlo {
 public:
   SwitchMonteCarlo(SwitchNetwork& net, const Model& model, const CrnOptions& options);
-  SwitchAttempt attempt(std::int32_t atom, int slot, bool left, double kT, double u);
+  SwitchAttempt attempt(std::int32_t atom, int slot, bool left, double kT, double u,
+                        Acceptance acceptance = Acceptance::metropolis);
   // FIRE on every atom at fixed box; returns the total energy.
   double relax_globally();
   double energy();  // total energy of the current network
@@ -85,6 +96,7 @@ private:
   void collect_terms(LocalTerms& terms);
   std::int32_t local_id(LocalTerms& terms, std::int32_t atom);
   bool planar(const LocalTerms& terms, std::span<const Vec2> x) const;
+  double longest_bond(const LocalTerms& terms, std::span<const Vec2> x) const;
 
   SwitchNetwork& net_;
   Model model_;

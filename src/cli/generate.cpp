@@ -62,7 +62,9 @@ Parameters describe(const CrnOptions& o, const Model& m, const std::string& deck
           {"kT_final", s.kT_final},
           {"cooling_stages", std::int64_t{s.cooling_stages}},
           {"stage_attempts", s.stage_attempts},
-          {"quench_attempts", s.quench_attempts}};
+          {"quench_attempts", s.quench_attempts},
+          {"long_bond_rounds", std::int64_t{s.long_bond_rounds}},
+          {"long_bond_length", s.long_bond_length}};
 }
 
 }  // namespace
