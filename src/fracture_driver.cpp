@@ -11,6 +11,7 @@
 #include "crnfrac/error.hpp"
 #include "crnfrac/fracture.hpp"
 #include "crnfrac/griffith.hpp"
+#include "crnfrac/holding.hpp"
 #include "crnfrac/parallel.hpp"
 #include "crnfrac/relax.hpp"
 #include "crnfrac/resistance.hpp"
@@ -117,19 +118,23 @@ struct LoadedStrip {
 };
 
 LoadedStrip load_strip(const FractureConfig& config, const Network& net, const RunScales& s) {
-  const Model& model = config.model;
   LoadedStrip strip{derive_angles(net), grip_mask(net), {}, net, {}, 0};
   apply_affine_strain(strip.start, s.delta);
-  const double stretch = max_stretch(strip.start, model);
-  if (stretch >= 1.0)
-    throw InputError(fmt::format("delta: {:.6g} (= {:.4g} Delta_G) stretches the uniformly strained sample to r = {:.4g} eps: "
-                                 "bonds would break before the crack runs; use a smaller delta (this sample holds about {:.4g})",
-                                 s.delta, s.delta / s.delta_G, stretch,
-                                 s.delta * (model.break_ratio - 1.0) / (stretch * model.break_ratio - 1.0)));
   strip.seed = seed_crack(strip.start, s.crack_length);
   if (config.drive_speed > 0) strip.driven = driven_bonds(strip.start, strip.seed, s.crack_length + config.drive_length);
   for (auto b : strip.seed) strip.seeded += b;
   return strip;
+}
+
+// The uniformly strained strip without its seed must keep every bond, affine and relaxed (rank 0
+// relaxes it; every rank throws the same refusal, which names the sample's holding limit).
+void refuse_unless_holding(const FractureConfig& config, const Network& net, const LoadedStrip& strip, const RunScales& s,
+                           MPI_Comm comm) {
+  std::optional<std::string> refusal;
+  if (is_root(comm))
+    refusal = holding_refusal(check_holding(net, strip.angles, config.model, s.delta, config.relax_tolerance,
+                                            static_cast<int>(config.relax_steps)), s.delta_G);
+  raise_if_any(comm, refusal);
 }
 
 // The newer checkpoint of `output`, refused unless it is of this run's physics and sample.
@@ -411,6 +416,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   const Network net = config.periodic_x ? sample.network : open_ends(sample.network);
   const std::string fingerprint = physics_fingerprint(config, scales.delta);
   LoadedStrip strip = load_strip(config, net, scales);
+  if (!restart) refuse_unless_holding(config, net, strip, scales, comm);
   scales.c_R_strained = strained_rayleigh_speed(torus, config.model, scales.strain_yy, comm);
 
   Checkpoint resume;
