@@ -72,6 +72,8 @@ void validate(const CrnOptions& o, const Model& model) {
   positive(o.final_force_tolerance, "relax.final_force_tolerance");
   if (s.long_bond_rounds < 0 || s.long_bond_rounds > 1000)
     throw InputError(fmt::format("schedule.long_bond_rounds = {}: must be in [0, 1000] (0: no long-bond pass)", s.long_bond_rounds));
+  if (s.long_bond_keep_hexagons < 0 || s.long_bond_keep_hexagons > 1)
+    throw InputError(fmt::format("schedule.long_bond_keep_hexagons = {}: must be 0 or 1", s.long_bond_keep_hexagons));
   if (!(s.long_bond_length >= 1.0 && s.long_bond_length < model.break_ratio))
     throw InputError(fmt::format("schedule.long_bond_length = {}: must be in [1, break_ratio = {}) bond lengths a",
                                  s.long_bond_length, model.break_ratio));
@@ -164,7 +166,8 @@ double SwitchMonteCarlo::longest_bond(const LocalTerms& terms, std::span<const V
 }
 
 SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, double kT, double u, Acceptance acceptance) {
-  if (acceptance == Acceptance::shortening) kT = 0.0;
+  const bool shortening = acceptance != Acceptance::metropolis;
+  if (shortening) kT = 0.0;
   SwitchAttempt out;
   Switch s;
   out.verdict = net_.check(atom, slot, left, options_.rules, s);
@@ -180,7 +183,16 @@ SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, 
   for (std::size_t k = 0; k < before_.atoms.size(); ++k) x_before_[k] = pos[before_.atoms[k]];
   const double e_before = local_energy(before_, x_before_, box, model_, {});
 
+  const auto hexagons = [&] { return net_.histogram().size() > 6 ? net_.histogram()[6] : 0; };
+  const std::int64_t hexagons_before = hexagons();
   net_.apply(s);
+  if (acceptance == Acceptance::shortening_keeping_hexagons && hexagons() > hexagons_before) {
+    net_.undo();
+    for (std::int32_t g : free_) local_of_[g] = -1;
+    out.relaxed = false;
+    out.more_hexagons = true;
+    return out;
+  }
   collect_terms(after_);
   x_after_.resize(after_.atoms.size());
   for (std::size_t k = 0; k < after_.atoms.size(); ++k) x_after_[k] = pos[after_.atoms[k]];
@@ -205,7 +217,7 @@ SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, 
   out.gave_up = r.gave_up;
   out.delta_energy = r.energy - e_before;
   out.accepted = !r.gave_up && out.delta_energy < threshold;
-  if (out.accepted && acceptance == Acceptance::shortening && longest_bond(after_, x_after_) >= longest_bond(before_, x_before_)) {
+  if (out.accepted && shortening && longest_bond(after_, x_after_) >= longest_bond(before_, x_before_)) {
     out.accepted = false;
     out.lengthened = true;
   }
@@ -288,12 +300,12 @@ struct Counters {
 // Option values that a resumed run must share with the run that wrote the checkpoint.
 std::string fingerprint(const CrnOptions& o, const Model& m) {
   const CrnSchedule& s = o.schedule;
-  return fmt::format("{} {} {} {} {} {} {:a} {} {:a} {:a} {} {:a} {:a} {:a} {:a} {:a} {:a} {} {:a} {:a} {:a} {} {:a} | {:a} {:a} {:a} {:a}",
+  return fmt::format("{} {} {} {} {} {} {:a} {} {:a} {:a} {} {:a} {:a} {:a} {:a} {:a} {:a} {} {:a} {:a} {:a} {} {:a} {} | {:a} {:a} {:a} {:a}",
                      o.width, o.length, o.seed, o.rules.min_ring, o.rules.max_ring, o.local_radius,
                      o.local_fire.force_tolerance, o.local_fire.max_steps, o.local_fire.k_soft, o.global_relax_every,
                      o.global_fire.max_steps, o.global_fire.force_tolerance, o.final_force_tolerance, s.kT_randomise,
                      s.randomise_switches, s.randomise_attempt_limit, s.kT_final, s.cooling_stages, s.stage_attempts,
-                     s.quench_attempts, o.local_fire.dt_max, s.long_bond_rounds, s.long_bond_length, m.a, m.k_r, m.k_theta, m.cos_theta0);
+                     s.quench_attempts, o.local_fire.dt_max, s.long_bond_rounds, s.long_bond_length, s.long_bond_keep_hexagons, m.a, m.k_r, m.k_theta, m.cos_theta0);
 }
 
 constexpr const char* kCheckpointMagic = "crnfrac-www-checkpoint-1";
@@ -472,7 +484,7 @@ void Generation::anneal() {
 }
 
 struct LongBondPass {
-  std::int64_t rounds = 0, targets = 0, attempts = 0, accepted = 0, lengthened = 0;
+  std::int64_t rounds = 0, targets = 0, attempts = 0, accepted = 0, lengthened = 0, more_hexagons = 0;
   double longest_before = 0.0;  // longest bond / a when the pass began
 };
 
@@ -514,6 +526,7 @@ std::vector<std::pair<std::int32_t, std::int32_t>> nearby_bonds(const SwitchNetw
 LongBondPass shorten_long_bonds(SwitchNetwork& net, SwitchMonteCarlo& mc, const CrnOptions& o, double a) {
   LongBondPass pass;
   const double length = o.schedule.long_bond_length * a;
+  const Acceptance acceptance = o.schedule.long_bond_keep_hexagons ? Acceptance::shortening_keeping_hexagons : Acceptance::shortening;
   for (; pass.rounds < o.schedule.long_bond_rounds; ++pass.rounds) {
     mc.relax_globally();
     const auto targets = long_bonds(net, length);
@@ -528,8 +541,9 @@ LongBondPass shorten_long_bonds(SwitchNetwork& net, SwitchMonteCarlo& mc, const 
       for (const auto& [u, v] : candidates) {
         bool done = false;
         for (bool left : {true, false}) {
-          const SwitchAttempt t = mc.attempt(u, net.slot_of(u, v), left, 0.0, 1.0, Acceptance::shortening);
+          const SwitchAttempt t = mc.attempt(u, net.slot_of(u, v), left, 0.0, 1.0, acceptance);
           pass.attempts += t.relaxed;
+          pass.more_hexagons += t.more_hexagons;
           pass.lengthened += t.lengthened;
           if ((done = t.accepted)) break;
         }
@@ -567,6 +581,7 @@ Parameters figures(const Counters& k, const LongBondPass& pass, const RelaxResul
   f["long_bond_pass_attempts"] = pass.attempts;
   f["long_bond_pass_accepted"] = pass.accepted;
   f["long_bond_pass_rejected_lengthened"] = pass.lengthened;
+  f["long_bond_pass_rejected_more_hexagons"] = pass.more_hexagons;
   f["longest_bond_before_pass"] = pass.longest_before;
   f["longest_bond"] = longest_bond_over_a(torus, a);
   f["final_relax_steps"] = std::int64_t{final_relax.steps};

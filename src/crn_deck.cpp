@@ -56,7 +56,8 @@ void read_crn_deck(const std::string& path, CrnOptions& o, Model& m) {
         {"stage_attempts", real(s.stage_attempts)},
         {"quench_attempts", real(s.quench_attempts)},
         {"long_bond_rounds", integer(s.long_bond_rounds)},
-        {"long_bond_length", real(s.long_bond_length)}}},
+        {"long_bond_length", real(s.long_bond_length)},
+        {"long_bond_keep_hexagons", integer(s.long_bond_keep_hexagons)}}},
       {"model", {{"a", real(m.a)}, {"k_r", real(m.k_r)}, {"k_theta", real(m.k_theta)}}},
   };
   auto allowed = [&] {

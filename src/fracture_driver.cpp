@@ -126,14 +126,15 @@ LoadedStrip load_strip(const FractureConfig& config, const Network& net, const R
   return strip;
 }
 
-// The uniformly strained strip without its seed must keep every bond, affine and relaxed (rank 0
-// relaxes it; every rank throws the same refusal, which names the sample's holding limit).
+// The uniformly strained strip without its seed must keep every bond: relaxed, and affine too when
+// the run starts unrelaxed (rank 0 relaxes it; every rank throws the same refusal, which names the
+// sample's holding limit).
 void refuse_unless_holding(const FractureConfig& config, const Network& net, const LoadedStrip& strip, const RunScales& s,
                            MPI_Comm comm) {
   std::optional<std::string> refusal;
   if (is_root(comm))
     refusal = holding_refusal(check_holding(net, strip.angles, config.model, s.delta, config.relax_tolerance,
-                                            static_cast<int>(config.relax_steps)), s.delta_G);
+                                            static_cast<int>(config.relax_steps), !config.relax), s.delta_G);
   raise_if_any(comm, refusal);
 }
 

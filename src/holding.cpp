@@ -26,9 +26,10 @@ double affine_holding_limit(const Network& strip, const Model& model) {
 }
 
 HoldingCheck check_holding(const Network& strip, const std::vector<Angle>& angles, const Model& model, double delta,
-                           double force_tolerance, int max_steps) {
+                           double force_tolerance, int max_steps, bool affine_start) {
   HoldingCheck check;
   check.delta = delta;
+  check.affine_start = affine_start;
   check.affine_limit = affine_holding_limit(strip, model);
   Network strained = strip;
   apply_affine_strain(strained, delta);
@@ -60,7 +61,7 @@ HoldingCheck check_holding(const Network& strip, const std::vector<Angle>& angle
 std::optional<std::string> holding_refusal(const HoldingCheck& check, double delta_G) {
   if (check.holds()) return std::nullopt;
   auto in_delta_G = [&](double d) { return std::isfinite(delta_G) ? fmt::format(" (= {:.4g} Delta_G)", d / delta_G) : std::string(); };
-  const bool affine = check.affine_stretch >= 1.0;
+  const bool affine = check.affine_start && check.affine_stretch >= 1.0;
   return fmt::format("delta: {:.6g}{} stretches the uniformly strained sample ({}) to r = {:.4g} eps: bonds would break before "
                      "the crack runs; use a smaller delta (this sample holds about {:.4g}{})",
                      check.delta, in_delta_G(check.delta), affine ? "affine" : "relaxed",

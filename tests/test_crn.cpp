@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <random>
 #include <set>
@@ -341,6 +342,33 @@ TEST(Options, ImpossibleInputIsRejected) {
   bad([](CrnOptions& o) { o.schedule.long_bond_rounds = -1; });
   bad([](CrnOptions& o) { o.schedule.long_bond_length = 0.9; });   // shorter than a: every bond
   bad([](CrnOptions& o) { o.schedule.long_bond_length = 1.25; });  // a bond that long is broken
+}
+
+// `crnfrac generate` without a deck is input/crn_default.toml: the deck sets every key, so reading
+// it over the built-in defaults must change nothing.
+TEST(Options, BuiltInDefaultsAreTheDefaultDeck) {
+  const char* source = std::getenv("CRNFRAC_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const CrnOptions built_in;
+  CrnOptions o;
+  Model m;
+  read_crn_deck(std::string(source) + "/input/crn_default.toml", o, m);
+  const CrnSchedule &a = built_in.schedule, &b = o.schedule;
+  EXPECT_EQ(o.width, built_in.width);
+  EXPECT_EQ(o.length, built_in.length);
+  EXPECT_EQ(o.rules.min_ring, built_in.rules.min_ring);
+  EXPECT_EQ(o.rules.max_ring, built_in.rules.max_ring);
+  EXPECT_EQ(o.local_radius, built_in.local_radius);
+  EXPECT_EQ(o.local_fire.k_soft, built_in.local_fire.k_soft);
+  EXPECT_EQ(o.global_relax_every, built_in.global_relax_every);
+  for (auto [x, y] : {std::pair{a.kT_randomise, b.kT_randomise}, {a.randomise_switches, b.randomise_switches},
+                      {a.randomise_attempt_limit, b.randomise_attempt_limit}, {a.kT_final, b.kT_final},
+                      {a.stage_attempts, b.stage_attempts}, {a.quench_attempts, b.quench_attempts},
+                      {a.long_bond_length, b.long_bond_length}})
+    EXPECT_EQ(x, y);
+  EXPECT_EQ(a.cooling_stages, b.cooling_stages);
+  EXPECT_EQ(a.long_bond_rounds, b.long_bond_rounds);
+  EXPECT_EQ(a.long_bond_keep_hexagons, b.long_bond_keep_hexagons);
 }
 
 TEST(Options, DeckSetsKnownKeysAndRejectsUnknownOnes) {

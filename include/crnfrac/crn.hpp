@@ -16,25 +16,26 @@ namespace crnfrac {
 
 // Defaults = input/crn_default.toml (E_SW ~ 0.73 for k_r = k_theta = 1, a = 4).
 struct CrnSchedule {
-  double kT_randomise = 0.45;      // randomisation temperature
+  double kT_randomise = 0.8;       // randomisation temperature
   double randomise_switches = 3.0; // accepted switches per atom at kT_randomise
   double randomise_attempt_limit = 100.0;  // attempts per atom after which randomisation stops anyway
-  double kT_final = 0.1;           // last cooling temperature
-  int cooling_stages = 2;          // geometric steps from kT_randomise (exclusive) to kT_final
-  double stage_attempts = 0.1;     // attempted switches per atom per cooling stage
-  double quench_attempts = 0.1;    // attempted switches per atom at T = 0
+  double kT_final = 0.3;           // last cooling temperature
+  int cooling_stages = 1;          // geometric steps from kT_randomise (exclusive) to kT_final
+  double stage_attempts = 0.05;    // attempted switches per atom per cooling stage
+  double quench_attempts = 0.05;   // attempted switches per atom at T = 0
   // Targeted T = 0 pass after the quench: rounds over the bonds longer than long_bond_length x a,
   // longest first, trying the switches of each bond and of the 12 bonds within two bonds of it; a switch is
   // kept only if it lowers the energy and shortens the longest bond of its region. 0 rounds: off.
-  int long_bond_rounds = 0;
+  int long_bond_rounds = 20;
   double long_bond_length = 1.06;
+  int long_bond_keep_hexagons = 0;  // 1: the pass also rejects switches that add 6-rings (keeps P6)
 };
 
 struct CrnOptions {
   int width = 160;   // atom levels across y of the starting honeycomb (zigzag, multiple of 4)
   int length = 272;  // atoms per level along x
   std::uint64_t seed = 1;
-  SwitchRules rules{.min_ring = 5, .max_ring = 8};
+  SwitchRules rules{.min_ring = 5, .max_ring = 7};
   int local_radius = 5;           // free atoms: within this many bonds of the switched bond
   FireOptions local_fire{.force_tolerance = 1e-3, .max_steps = 2000};
   double global_relax_every = 0.1;  // accepted switches per atom between fixed-box global relaxations
@@ -75,12 +76,14 @@ struct SwitchAttempt {
   bool crossing = false;     // rejected as non-planar after relaxing
   double delta_energy = 0.0; // relaxed local energy change (when relaxed and not given up)
   bool lengthened = false;   // rejected: the region's longest bond did not get shorter (shortening only)
+  bool more_hexagons = false;  // rejected before relaxing: the switch adds 6-rings (keeping hexagons only)
   int steps = 0;
 };
 
 // metropolis: the WWW rule. shortening: T = 0, and the longest bond of the relaxed region must
-// also be shorter than before (the targeted long-bond pass).
-enum class Acceptance { metropolis, shortening };
+// also be shorter than before (the targeted long-bond pass); keeping hexagons: and the switch
+// must not add 6-rings.
+enum class Acceptance { metropolis, shortening, shortening_keeping_hexagons };
 
 class SwitchMonteCarlo {
 public:
