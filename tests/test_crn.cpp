@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <random>
 #include <set>
@@ -283,6 +284,25 @@ TEST(Generate, ResumeFromCheckpointIsBitwiseIdentical) {
   std::remove(file.c_str());
 }
 
+// The targeted T = 0 pass after the same anneal (it draws no random numbers): the longest bond
+// gets shorter, the energy lower, and the network stays a valid planar 3-coordinated map.
+TEST(Generate, LongBondPassShortensTheLongestBond) {
+  CrnOptions off = small_options();
+  off.schedule.long_bond_rounds = 0;
+  CrnOptions on = off;
+  on.schedule.long_bond_rounds = 10;
+  on.schedule.long_bond_length = 1.02;
+  const CrnResult plain = generate_crn(off, Model{}), passed = generate_crn(on, Model{});
+  EXPECT_GT(std::get<std::int64_t>(passed.figures.at("long_bond_pass_accepted")), 0);
+  EXPECT_EQ(std::get<std::int64_t>(plain.figures.at("long_bond_pass_accepted")), 0);
+  EXPECT_LT(std::get<double>(passed.figures.at("longest_bond")), std::get<double>(plain.figures.at("longest_bond")) - 0.01);
+  const RingStatistics a = ring_statistics(plain.torus, Model{}), b = ring_statistics(passed.torus, Model{});
+  EXPECT_LT(b.energy_per_atom, a.energy_per_atom);
+  EXPECT_DOUBLE_EQ(b.mean, 6.0);
+  EXPECT_EQ(b.coordination[3], static_cast<std::int64_t>(passed.torus.atom_count()));
+  EXPECT_EQ(b.crossing_bonds, 0);
+}
+
 TEST(Strip, HoneycombSeamCutMakesGripRows) {
   Network net = make_honeycomb({.width = 16, .length = 10, .periodic_y = true});
   const std::size_t bonds = net.bond_count();
@@ -319,6 +339,36 @@ TEST(Options, ImpossibleInputIsRejected) {
   bad([](CrnOptions& o) { o.schedule.kT_final = 1.0; });  // "cooling" upwards never reaches kT_final
   bad([](CrnOptions& o) { o.schedule.cooling_stages = 0; });
   bad([](CrnOptions& o) { o.schedule.kT_randomise = -1.0; });
+  bad([](CrnOptions& o) { o.schedule.long_bond_rounds = -1; });
+  bad([](CrnOptions& o) { o.schedule.long_bond_length = 0.9; });   // shorter than a: every bond
+  bad([](CrnOptions& o) { o.schedule.long_bond_length = 1.25; });  // a bond that long is broken
+}
+
+// `crnfrac generate` without a deck is input/crn_default.toml: the deck sets every key, so reading
+// it over the built-in defaults must change nothing.
+TEST(Options, BuiltInDefaultsAreTheDefaultDeck) {
+  const char* source = std::getenv("CRNFRAC_SOURCE_DIR");
+  ASSERT_NE(source, nullptr);
+  const CrnOptions built_in;
+  CrnOptions o;
+  Model m;
+  read_crn_deck(std::string(source) + "/input/crn_default.toml", o, m);
+  const CrnSchedule &a = built_in.schedule, &b = o.schedule;
+  EXPECT_EQ(o.width, built_in.width);
+  EXPECT_EQ(o.length, built_in.length);
+  EXPECT_EQ(o.rules.min_ring, built_in.rules.min_ring);
+  EXPECT_EQ(o.rules.max_ring, built_in.rules.max_ring);
+  EXPECT_EQ(o.local_radius, built_in.local_radius);
+  EXPECT_EQ(o.local_fire.k_soft, built_in.local_fire.k_soft);
+  EXPECT_EQ(o.global_relax_every, built_in.global_relax_every);
+  for (auto [x, y] : {std::pair{a.kT_randomise, b.kT_randomise}, {a.randomise_switches, b.randomise_switches},
+                      {a.randomise_attempt_limit, b.randomise_attempt_limit}, {a.kT_final, b.kT_final},
+                      {a.stage_attempts, b.stage_attempts}, {a.quench_attempts, b.quench_attempts},
+                      {a.long_bond_length, b.long_bond_length}})
+    EXPECT_EQ(x, y);
+  EXPECT_EQ(a.cooling_stages, b.cooling_stages);
+  EXPECT_EQ(a.long_bond_rounds, b.long_bond_rounds);
+  EXPECT_EQ(a.long_bond_keep_hexagons, b.long_bond_keep_hexagons);
 }
 
 TEST(Options, DeckSetsKnownKeysAndRejectsUnknownOnes) {
