@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "crnfrac/balance.hpp"
+#include "crnfrac/cpu_time.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/fracture.hpp"
 #include "crnfrac/griffith.hpp"
@@ -441,6 +442,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   base.reference = strip.start.position;
   base.fingerprint = fingerprint;
   const std::int64_t first_step = dyn->step_count();
+  const double loop_cpu_start = process_cpu_seconds();
   RunObserver observer(config, stop, file, series, result, std::move(base), output, first_step, net.atom_count(), comm);
   DrivenStart drive(config, scales, strip.driven);
   bool stopped = false;
@@ -457,6 +459,8 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   if (observer.last_frame() != dyn->step_count()) observer.record(*dyn, true);  // the tip stop: write the last frame
   dyn->verify_break_consistency();
   const double loop = MPI_Wtime() - observer.loop_start();
+  double loop_cpu = process_cpu_seconds() - loop_cpu_start;
+  MPI_Allreduce(MPI_IN_PLACE, &loop_cpu, 1, MPI_DOUBLE, MPI_MAX, comm);
 
   result.state = dyn->gather_state();
   const std::vector<double> break_time = break_times(result.state.break_step, config.dt);
@@ -471,6 +475,8 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   result.c_R_strained = scales.c_R_strained;
   result.steps_run = dyn->step_count() - first_step;
   result.seconds = loop;
+  result.cpu_seconds = loop_cpu;
+  result.resistance = analysis.resistance;
   result.atom_steps_per_s = loop > 0 ? static_cast<double>(net.atom_count()) * result.steps_run / loop : 0.0;
   print_timing(dyn->force_seconds(), dyn->halo_seconds(), observer.output_seconds(), loop, result.atom_steps_per_s, comm);
   report_end(result, balancer, stop, config, comm);

@@ -12,18 +12,15 @@
 #include <optional>
 #include <stdexcept>
 
+#include "crnfrac/cpu_time.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/petsc_call.hpp"
 #include "crnfrac/rings.hpp"
 
 namespace crnfrac {
 
 namespace {
-
-void check(PetscErrorCode code, const char* call) {
-  if (code != 0) throw std::runtime_error(fmt::format("PETSc error {} in {}", static_cast<int>(code), call));
-}
-#define CRNFRAC_PETSC(call) check((call), #call)
 
 // Options are the user's: a rejected one is an input error (PETSc has printed which one and why).
 void check_options(PetscErrorCode code, const std::string& prefix) {
@@ -231,6 +228,10 @@ struct ResistanceSolver::Impl {
   PetscInt xs = 0, ys = 0, xm = 0, ym = 0, gxs = 0, gys = 0, gxm = 0, gym = 0;
   // Conductance (1 intact, 0 cut or off the grid) of the edges to (i+1, j) and (i, j+1), ghosted block.
   std::vector<std::uint8_t> right, up;
+  // The matrix row of each owned node as assembled last: centre, then west, east, south, north.
+  using Row = std::array<std::int8_t, 5>;
+  std::vector<Row> rows;
+  bool assembled = false;
 
   std::size_t ghosted(PetscInt i, PetscInt j) const { return static_cast<std::size_t>((j - gys) * gxm + (i - gxs)); }
   std::size_t owned(PetscInt i, PetscInt j) const { return static_cast<std::size_t>((j - ys) * xm + (i - xs)); }
@@ -240,7 +241,7 @@ struct ResistanceSolver::Impl {
   std::int64_t cut_edges(std::span<const Segment> cracks);
   std::vector<double> pin_values(bool& connected);
   void assemble();
-  void currents(ResistanceResult& r);
+  void measure(ResistanceResult& r);
   // Copies the ghosted values of global vector `v` into `local` and returns read access to them.
   const PetscScalar* const* ghosted_view(Vec v) {
     CRNFRAC_PETSC(DMGlobalToLocal(da, v, INSERT_VALUES, local));
@@ -375,65 +376,88 @@ std::vector<double> ResistanceSolver::Impl::pin_values(bool& connected) {
 
 // The Laplacian of the intact edges with the known potentials eliminated symmetrically (what
 // MatZeroRowsColumns would produce): a known node's row is the identity, an unknown node keeps all
-// incident conductances on its diagonal and moves its known neighbours to the right-hand side.
+// incident conductances on its diagonal and moves its known neighbours to the right-hand side. The
+// matrix keeps the whole star stencil (cut and eliminated couplings are stored zeros), so its nonzero
+// pattern never changes; only rows whose values changed are set again, and the multigrid's Galerkin
+// coarse operators are recomputed in place.
 void ResistanceSolver::Impl::assemble() {
-  CRNFRAC_PETSC(MatZeroEntries(A));
-  CRNFRAC_PETSC(VecSet(b, 0.0));
   const PetscScalar* const* known = ghosted_view(fixed);
   PetscScalar** rhs = nullptr;
   CRNFRAC_PETSC(DMDAVecGetArray(da, b, &rhs));
+  rows.resize(static_cast<std::size_t>(xm * ym));
   for (PetscInt j = ys; j < ys + ym; ++j)
     for (PetscInt i = xs; i < xs + xm; ++i) {
-      MatStencil row{};
-      row.i = i, row.j = j;
-      if (known[j][i] != kFree) {
-        const PetscScalar one = 1.0;
-        CRNFRAC_PETSC(MatSetValuesStencil(A, 1, &row, 1, &row, &one, INSERT_VALUES));
-        rhs[j][i] = known[j][i];
-        continue;
-      }
       const std::array<std::array<PetscInt, 2>, 4> neighbours{{{i - 1, j}, {i + 1, j}, {i, j - 1}, {i, j + 1}}};
+      const std::array<bool, 4> inside{i > 0, i + 1 < grid.nx, j > 0, j + 1 < grid.ny};
       const std::array<bool, 4> intact{i > 0 && right[ghosted(i - 1, j)] != 0, right[ghosted(i, j)] != 0,
                                        j > 0 && up[ghosted(i, j - 1)] != 0, up[ghosted(i, j)] != 0};
-      std::array<MatStencil, 5> cols{};
-      std::array<PetscScalar, 5> vals{};
-      PetscInt n = 1;
-      cols[0] = row;
-      vals[0] = 0.0;
-      for (std::size_t k = 0; k < 4; ++k) {
-        if (!intact[k]) continue;
-        const auto [ni, nj] = neighbours[k];
-        vals[0] += 1.0;
-        if (known[nj][ni] != kFree) {
-          rhs[j][i] += known[nj][ni];
-        } else {
-          cols[n].i = ni, cols[n].j = nj;
-          vals[n++] = -1.0;
+      Row row{};
+      rhs[j][i] = 0.0;
+      if (known[j][i] != kFree) {
+        row[0] = 1;
+        rhs[j][i] = known[j][i];
+      } else {
+        for (std::size_t k = 0; k < 4; ++k) {
+          if (!intact[k]) continue;
+          const auto [ni, nj] = neighbours[k];
+          ++row[0];
+          if (known[nj][ni] != kFree) {
+            rhs[j][i] += known[nj][ni];
+          } else {
+            row[k + 1] = -1;
+          }
         }
       }
-      CRNFRAC_PETSC(MatSetValuesStencil(A, 1, &row, n, cols.data(), vals.data(), INSERT_VALUES));
+      Row& previous = rows[owned(i, j)];
+      if (assembled && row == previous) continue;
+      previous = row;
+      std::array<MatStencil, 5> cols{};
+      std::array<PetscScalar, 5> vals{};
+      cols[0].i = i, cols[0].j = j;
+      vals[0] = row[0];
+      PetscInt n = 1;
+      for (std::size_t k = 0; k < 4; ++k) {
+        if (!inside[k]) continue;
+        cols[n].i = neighbours[k][0], cols[n].j = neighbours[k][1];
+        vals[n++] = row[k + 1];
+      }
+      CRNFRAC_PETSC(MatSetValuesStencil(A, 1, cols.data(), n, cols.data(), vals.data(), INSERT_VALUES));
     }
   CRNFRAC_PETSC(DMDAVecRestoreArray(da, b, &rhs));
   release(known);
   CRNFRAC_PETSC(MatAssemblyBegin(A, MAT_FINAL_ASSEMBLY));
   CRNFRAC_PETSC(MatAssemblyEnd(A, MAT_FINAL_ASSEMBLY));
-  CRNFRAC_PETSC(MatSetOption(A, MAT_SYMMETRIC, PETSC_TRUE));
-  CRNFRAC_PETSC(MatSetOption(A, MAT_SPD, PETSC_TRUE));
+  if (!assembled) {
+    CRNFRAC_PETSC(MatSetOption(A, MAT_NEW_NONZERO_LOCATION_ERR, PETSC_TRUE));
+    CRNFRAC_PETSC(MatSetOption(A, MAT_SYMMETRIC, PETSC_TRUE));
+    CRNFRAC_PETSC(MatSetOption(A, MAT_SPD, PETSC_TRUE));
+    assembled = true;
+  }
 }
 
-// Current through the intact vertical edges leaving each bus bar (the bars' own edges carry none).
-void ResistanceSolver::Impl::currents(ResistanceResult& r) {
+// The currents through the intact vertical edges leaving each bus bar (the bars' own edges carry
+// none) and the power dissipated at unit voltage, the sum of (V_a - V_b)^2 over the intact edges.
+// All three equal 1 / R once solved; the power is what R comes from, because it is stationary at the
+// solution (the potential minimises it): its error is quadratic in the potential's, the currents'
+// only linear, so R = 1 / power reaches a given accuracy at a much looser solver tolerance.
+void ResistanceSolver::Impl::measure(ResistanceResult& r) {
   const PetscScalar* const* v = ghosted_view(x);
-  double mine[2] = {0.0, 0.0};
+  double mine[3] = {0.0, 0.0, 0.0};
   for (PetscInt i = xs; i < xs + xm; ++i) {
     if (owns_top() && up[ghosted(i, grid.ny - 2)]) mine[0] += 1.0 - v[grid.ny - 2][i];
     if (owns_bottom() && up[ghosted(i, 0)]) mine[1] += v[1][i];
   }
+  for (PetscInt j = ys; j < ys + ym; ++j)
+    for (PetscInt i = xs; i < xs + xm; ++i) {
+      if (right[ghosted(i, j)]) mine[2] += (v[j][i + 1] - v[j][i]) * (v[j][i + 1] - v[j][i]);
+      if (up[ghosted(i, j)]) mine[2] += (v[j + 1][i] - v[j][i]) * (v[j + 1][i] - v[j][i]);
+    }
   release(v);
-  double sum[2] = {0.0, 0.0};
-  MPI_Allreduce(mine, sum, 2, MPI_DOUBLE, MPI_SUM, comm);
+  double sum[3] = {0.0, 0.0, 0.0};
+  MPI_Allreduce(mine, sum, 3, MPI_DOUBLE, MPI_SUM, comm);
   r.current_top = sum[0];
   r.current_bottom = sum[1];
+  r.resistance = 1.0 / sum[2];
 }
 
 ResistanceSolver::ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, const std::string& options_prefix)
@@ -469,7 +493,10 @@ ResistanceSolver::ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, cons
 #else
   CRNFRAC_PETSC(PCSetType(pc, PCGAMG));
 #endif
-  CRNFRAC_PETSC(KSPSetTolerances(m.ksp, 1e-12, PETSC_DEFAULT, PETSC_DEFAULT, 10000));
+  // R comes from the dissipated power, whose relative error is about the square of the natural
+  // residual's: rtol 1e-7 gives R to about 1e-11 (docs/resistance.md, Solve).
+  CRNFRAC_PETSC(KSPSetNormType(m.ksp, KSP_NORM_NATURAL));
+  CRNFRAC_PETSC(KSPSetTolerances(m.ksp, 1e-7, PETSC_DEFAULT, PETSC_DEFAULT, 10000));
   CRNFRAC_PETSC(KSPSetInitialGuessNonzero(m.ksp, PETSC_TRUE));
   check_options(KSPSetFromOptions(m.ksp), options_prefix);
 }
@@ -516,6 +543,9 @@ ResistanceResult ResistanceSolver::solve(std::span<const Segment> cracks) {
   } else {
     m.assemble();
     CRNFRAC_PETSC(KSPSetOperators(m.ksp, m.A, m.A));
+    const double setup_start = MPI_Wtime();
+    CRNFRAC_PETSC(KSPSetUp(m.ksp));
+    r.setup_seconds = MPI_Wtime() - setup_start;
     CRNFRAC_PETSC(KSPSolve(m.ksp, m.b, m.x));
     KSPConvergedReason reason{};
     PetscInt iterations = 0;
@@ -526,9 +556,15 @@ ResistanceResult ResistanceSolver::solve(std::span<const Segment> cracks) {
     if (reason < 0)
       throw std::runtime_error(fmt::format("resistance: the -{} KSP solve failed ({}) after {} iterations", m.prefix,
                                            r.converged_reason, r.iterations));
+    // The known potentials exactly, not as solved (their identity rows converge like the rest), so
+    // that the power's error stays quadratic in the unknowns' error.
+    CRNFRAC_PETSC(DMDAVecGetArray(m.da, m.x, &out));
+    for (PetscInt j = m.ys; j < m.ys + m.ym; ++j)
+      for (PetscInt i = m.xs; i < m.xs + m.xm; ++i)
+        if (value[m.owned(i, j)] != kFree) out[j][i] = value[m.owned(i, j)];
+    CRNFRAC_PETSC(DMDAVecRestoreArray(m.da, m.x, &out));
   }
-  m.currents(r);
-  r.resistance = 1.0 / r.current_top;
+  m.measure(r);
   return r;
 }
 
@@ -539,6 +575,7 @@ double default_grid_spacing(const Network& reference) {
 
 ResistanceHistory resistance_history(MPI_Comm comm, const Network& reference, std::span<const double> break_time,
                                      std::span<const double> times, CutRule rule) {
+  const double start = MPI_Wtime(), cpu_start = process_cpu_seconds();
   ResistanceHistory h;
   h.grid = grid_covering(reference.position, default_grid_spacing(reference));
   h.intact_resistance = h.grid.intact_resistance();
@@ -552,13 +589,19 @@ ResistanceHistory resistance_history(MPI_Comm comm, const Network& reference, st
   for (double t : times) {
     while (broken < by_time.size() && break_time[by_time[broken]] <= t) ++broken;
     if (std::isnan(r) || broken != solved_at) {
-      r = solver.solve(crack_segments(reference, per_bond, std::span(by_time).first(broken))).resistance;
+      const ResistanceResult solved = solver.solve(crack_segments(reference, per_bond, std::span(by_time).first(broken)));
+      r = solved.resistance;
       solved_at = broken;
       ++h.solves;
+      h.iterations += solved.iterations;
+      h.setup_seconds += solved.setup_seconds;
     }
     h.time.push_back(t);
     h.resistance.push_back(r);
   }
+  double cost[3] = {h.setup_seconds, MPI_Wtime() - start, process_cpu_seconds() - cpu_start};
+  MPI_Allreduce(MPI_IN_PLACE, cost, 3, MPI_DOUBLE, MPI_MAX, comm);
+  h.setup_seconds = cost[0], h.seconds = cost[1], h.cpu_seconds = cost[2];
   return h;
 }
 

@@ -1,7 +1,8 @@
 // Resistor-grid model of the conducting layer: exact values of the intact grid, Rayleigh bounds for a
-// straight cut, open circuits, floating islands, the dual vs literal cut rule, and the same numbers
-// on the ranks of MPI_COMM_WORLD as on one rank.
+// straight cut, open circuits, floating islands, the dual vs literal cut rule, the default solver
+// against a tight reference, and the same numbers on the ranks of MPI_COMM_WORLD as on one rank.
 #include <gtest/gtest.h>
+#include <petscsys.h>
 
 #include <cmath>
 
@@ -24,6 +25,22 @@ ResistanceResult solve(const ResistorGrid& grid, const std::vector<Segment>& cra
   return solver.solve(cracks);
 }
 
+// The currents through the bus bars' edges equal 1 / R (from the dissipated power) to the solver
+// tolerance: they are linear in the potential's error, R quadratic.
+void expect_kirchhoff(const ResistanceResult& r) {
+  EXPECT_NEAR(r.current_top * r.resistance, 1.0, 1e-5);
+  EXPECT_NEAR(r.current_bottom * r.resistance, 1.0, 1e-5);
+}
+
+// A straight cut along the grid's middle row whose bonds break in order of x, at time = midpoint x.
+std::vector<double> midline_break_times(const Network& net, const ResistorGrid& grid) {
+  const double y_cut = grid.origin.y + 0.5 * (grid.ny - 1) * grid.spacing;
+  std::vector<double> break_time(net.bond_count(), INFINITY);
+  for (std::int32_t b : straight_cut_bonds(net, y_cut, 1e9))
+    break_time[b] = 0.5 * (net.position[net.bonds[b][0]].x + net.position[net.bonds[b][1]].x);
+  return break_time;
+}
+
 // Segments cutting every edge incident to nodes (i, j), i0 <= i < i1, j0 <= j < j1 (unit grid).
 std::vector<Segment> remove_nodes(int i0, int i1, int j0, int j1) {
   std::vector<Segment> s;
@@ -39,7 +56,7 @@ TEST(Resistance, IntactGridIsColumnsInSeriesAndParallel) {
     EXPECT_TRUE(r.connected);
     EXPECT_NEAR(r.resistance / r0, 1.0, 1e-10) << nx << " x " << ny;
     EXPECT_NEAR(r.intact_resistance, r0, 1e-15);
-    EXPECT_NEAR(r.current_bottom / r.current_top, 1.0, 1e-10);
+    expect_kirchhoff(r);
     EXPECT_EQ(r.removed_edges, 0);
     EXPECT_EQ(r.pinned_nodes, 0);
   }
@@ -98,10 +115,7 @@ TEST(Resistance, HistoryOfABreakSequenceIsTheSolveOfEachBrokenSet) {
   // that set changed, and never decreases (cutting conductors cannot lower R).
   const Network net = make_honeycomb({.width = 22, .length = 24});
   const ResistorGrid grid = grid_covering(net.position, default_grid_spacing(net));
-  const double y_cut = grid.origin.y + 0.5 * (grid.ny - 1) * grid.spacing;
-  std::vector<double> break_time(net.bond_count(), INFINITY);
-  for (std::int32_t b : straight_cut_bonds(net, y_cut, 1e9))
-    break_time[b] = 0.5 * (net.position[net.bonds[b][0]].x + net.position[net.bonds[b][1]].x);
+  const std::vector<double> break_time = midline_break_times(net, grid);
   const std::vector<double> times{-1.0, 10.0, 10.0, 30.0, 45.0, 60.0, 1e9};
   const ResistanceHistory h = resistance_history(MPI_COMM_WORLD, net, break_time, times, CutRule::dual);
   ASSERT_EQ(h.time, times);
@@ -138,7 +152,7 @@ TEST(Resistance, FloatingIslandEqualsRemovingItsNodes) {
   EXPECT_EQ(removed.pinned_nodes, 64);
   EXPECT_NEAR(island.resistance / removed.resistance, 1.0, 1e-10);
   EXPECT_GT(island.resistance, g.intact_resistance() * 1.01);
-  EXPECT_NEAR(island.current_bottom / island.current_top, 1.0, 1e-10);
+  expect_kirchhoff(island);
 }
 
 // A pocket cut off except towards the top bus bar hangs on the bar: it is solved for (V = 1 there,
@@ -151,7 +165,7 @@ TEST(Resistance, PocketOnOneBusBarCarriesNoCurrent) {
   EXPECT_TRUE(r.connected);
   EXPECT_EQ(r.pinned_nodes, 0);
   EXPECT_EQ(removed.pinned_nodes, 5 * 8);
-  EXPECT_NEAR(r.current_bottom / r.current_top, 1.0, 1e-10);
+  expect_kirchhoff(r);
   EXPECT_NEAR(r.resistance / removed.resistance, 1.0, 1e-10);
 }
 
@@ -166,6 +180,43 @@ TEST(Resistance, SegmentAlongAGridLineCutsOneSide) {
   // Two segments meeting at a grid node leave no gap there.
   const ResistanceResult joined = solve(g, {{{-1.0, 4.0}, {5.0, 5.0}}, {{5.0, 5.0}, {10.0, 4.0}}});
   EXPECT_FALSE(joined.connected);
+}
+
+// The default solver (BoomerAMG, rtol 1e-7 on the natural residual, R from the dissipated power)
+// gives R of a grid with a long slit, islands and slanted cuts to 1e-10 of CG + Jacobi at rtol 1e-14,
+// solve after solve of a growing slit with warm starts, on the ranks of MPI_COMM_WORLD.
+TEST(Resistance, DefaultSolverMatchesATightJacobiReference) {
+  petsc_initialize();
+  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_pc_type", "jacobi"), 0);
+  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_ksp_rtol", "1e-14"), 0);
+  const ResistorGrid g = unit_grid(96, 61);
+  ResistanceSolver fast(MPI_COMM_WORLD, g), tight(MPI_COMM_WORLD, g, "tight_");
+  std::vector<Segment> cracks = remove_nodes(70, 74, 40, 44);  // a floating island
+  for (int k = 0; k < 8; ++k) cracks.push_back({{10.3 + 9 * k, 8.2 + 3 * (k % 4)}, {14.1 + 9 * k, 11.7}});
+  for (double tip : {20.0, 45.0, 70.0, 88.0}) {
+    cracks.push_back({{-1.0, 30.5}, {tip, 30.5}});
+    const ResistanceResult r = fast.solve(cracks), reference = tight.solve(cracks);
+    EXPECT_GT(reference.iterations, 5 * r.iterations) << tip;
+    EXPECT_NEAR(r.resistance / reference.resistance, 1.0, 1e-10) << tip;
+    EXPECT_GT(r.relative(), 1.0 + tip / 200.0) << tip;
+  }
+}
+
+// R(t) of a history solved on all ranks equals the one solved on one rank.
+TEST(Resistance, HistoryIsIndependentOfTheRankCount) {
+  const Network net = make_honeycomb({.width = 22, .length = 40});
+  const std::vector<double> break_time =
+      midline_break_times(net, grid_covering(net.position, default_grid_spacing(net)));
+  std::vector<double> times;
+  for (double t = 0.0; t < 210.0; t += 10.0) times.push_back(t);  // the strip is 240 long
+  const ResistanceHistory world = resistance_history(MPI_COMM_WORLD, net, break_time, times);
+  const ResistanceHistory self = resistance_history(MPI_COMM_SELF, net, break_time, times);
+  ASSERT_EQ(world.resistance.size(), self.resistance.size());
+  EXPECT_GT(world.resistance.back(), 2.0 * world.intact_resistance);
+  for (std::size_t k = 0; k < times.size(); ++k) EXPECT_NEAR(world.resistance[k] / self.resistance[k], 1.0, 1e-10) << k;
+  EXPECT_EQ(world.solves, self.solves);
+  EXPECT_GT(world.iterations, 0);
+  EXPECT_GT(world.cpu_seconds, 0.0);
 }
 
 TEST(Resistance, SameResultOnAllRanksAsOnOne) {

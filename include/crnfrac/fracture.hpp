@@ -11,6 +11,7 @@
 
 #include "crnfrac/elastic.hpp"
 #include "crnfrac/integrator.hpp"
+#include "crnfrac/resistance.hpp"
 #include "crnfrac/sample_io.hpp"
 
 namespace crnfrac {
@@ -62,6 +63,8 @@ struct FractureResult {
   Observables final;
   std::int64_t steps_run = 0;       // steps done by this invocation
   double seconds = 0.0;             // wall time of the MD loop
+  double cpu_seconds = 0.0;         // its CPU time per process, the maximum over the ranks
+  std::optional<ResistanceHistory> resistance;  // R(t) with its solves and cost (resistance_every > 0)
   double atom_steps_per_s = 0.0;
   double delta = 0.0, delta_G = 0.0, c_R = 0.0;
   double strain_yy = 0.0;            // Delta / W of the uniformly strained strip

@@ -3,7 +3,7 @@
 // resistor grid in reference coordinates, unit conductance per edge, bus bars V = 1 on the top row
 // and V = 0 on the bottom row. Every grid edge that crosses a crack segment (one per broken bond) is
 // removed; the Laplace problem is solved with PETSc (DMDA + KSP) on the ranks of a communicator and
-// R = 1 / (current out of the top bus bar). docs/resistance.md describes model and options.
+// R = 1 / (power dissipated at unit voltage). docs/resistance.md describes model and options.
 #include <mpi.h>
 
 #include <cstdint>
@@ -67,12 +67,13 @@ std::vector<Segment> crack_segments(const Network& reference, std::span<const st
 std::vector<std::int32_t> straight_cut_bonds(const Network& reference, double y_cut, double x_end);
 
 struct ResistanceResult {
-  double resistance = 0;         // 1 / current_top; +infinity when no path joins the bus bars
+  double resistance = 0;         // 1 / dissipated power at unit voltage; +infinity when no path joins the bus bars
   double intact_resistance = 0;  // R0 of the same grid without cuts
-  double current_top = 0;        // out of the top bus bar at unit voltage
-  double current_bottom = 0;     // into the bottom bus bar (equals current_top to solver tolerance)
+  double current_top = 0;        // out of the top bus bar at unit voltage (1 / R to solver tolerance)
+  double current_bottom = 0;     // into the bottom bus bar (likewise)
   bool connected = false;        // some path of intact edges joins the bus bars
   int iterations = 0;            // KSP iterations (0 when nothing was solved)
+  double setup_seconds = 0;      // wall time of the preconditioner setup (KSPSetUp), this rank
   std::string converged_reason;  // KSPConvergedReason name, or why no solve was needed
   std::int64_t removed_edges = 0;
   std::int64_t pinned_nodes = 0;  // not connected to both bus bars, held at their bus bar's V (or 0)
@@ -83,7 +84,8 @@ struct ResistanceResult {
 // A resistor grid distributed over the ranks of `comm` (a PETSc DMDA) with its matrix and solver,
 // reused from solve to solve; the previous potential is the next initial guess. PETSc options with
 // `options_prefix` (default -res_) override the defaults: CG, BoomerAMG (GAMG without hypre),
-// rtol 1e-12.
+// rtol 1e-7 on the natural residual norm, which gives R to about 1e-11 (R comes from the power,
+// whose error is quadratic in the potential's).
 class ResistanceSolver {
 public:
   ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, const std::string& options_prefix = "res_");
@@ -114,6 +116,11 @@ struct ResistanceHistory {
   std::vector<double> time, resistance;  // +infinity once no path joins the bus bars
   double intact_resistance = 0;
   int solves = 0;
+  // Cost, each the maximum over the ranks: KSP iterations summed over the solves; wall seconds of
+  // the preconditioner setups and of the whole series (grid, crack segments, solves); CPU seconds
+  // of the whole series in this process.
+  std::int64_t iterations = 0;
+  double setup_seconds = 0, seconds = 0, cpu_seconds = 0;
 };
 ResistanceHistory resistance_history(MPI_Comm comm, const Network& reference, std::span<const double> break_time,
                                      std::span<const double> times, CutRule rule = CutRule::dual);

@@ -84,15 +84,20 @@ void add_fracture(CLI::App& app) {
     const auto moduli = sample_moduli(sample, config.sample, config.model, separation);
     const FractureResult r =
         run_fracture(config, sample, moduli, opt->output, opt->restart, MPI_COMM_WORLD, sample_torus(config, sample));
-    if (opt->json)
-      print_json({{"output", opt->output}, {"ranks", mpi_size()}, {"steps", r.final.step}, {"steps_run", r.steps_run},
+    if (!opt->json) return;
+    nlohmann::json record = {{"output", opt->output}, {"ranks", mpi_size()}, {"steps", r.final.step}, {"steps_run", r.steps_run},
                   {"time", r.final.time}, {"seconds", r.seconds}, {"atom_steps_per_s", r.atom_steps_per_s},
                   {"broken_bonds", r.final.broken_bonds}, {"tip_x", r.final.tip_x},
                   {"tip_reached_end", r.tip_reached_end}, {"arrested", r.arrested}, {"delta", r.delta}, {"delta_G", r.delta_G}, {"c_R", r.c_R},
                   {"strain_yy", r.strain_yy}, {"c_R_strained", std::isfinite(r.c_R_strained) ? nlohmann::json(r.c_R_strained) : nlohmann::json(nullptr)},
                   {"E_kinetic", r.final.kinetic}, {"E_potential", r.final.potential},
                   {"E_dissipated", r.final.dissipated}, {"E_removed_at_breaks", r.final.removed_at_breaks},
-                  {"E_total", r.final.total()}});
+                  {"E_total", r.final.total()}, {"cpu_seconds", r.cpu_seconds}};
+    if (r.resistance)
+      record.update({{"resistance_solves", r.resistance->solves}, {"resistance_iterations", r.resistance->iterations},
+                     {"resistance_setup_seconds", r.resistance->setup_seconds},
+                     {"resistance_seconds", r.resistance->seconds}, {"resistance_cpu_seconds", r.resistance->cpu_seconds}});
+    print_json(record);
   });
 }
 
