@@ -23,6 +23,14 @@ if(NOT CRNFRAC_VECTOR_GATHERS AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   add_compile_options(-mtune-ctrl=^use_gather_2parts,^use_gather_4parts,^use_gather)
 endif()
 
+# AddressSanitizer + UndefinedBehaviorSanitizer for the test suite's sanitizer build
+# (tools/test --sanitize); -O1 -g (after Release's -O3) compiles faster and reports lines.
+option(CRNFRAC_SANITIZE "Build with -fsanitize=address,undefined" OFF)
+if(CRNFRAC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined -O1 -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 find_package(MPI REQUIRED COMPONENTS C CXX)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5-openmpi)

@@ -34,9 +34,15 @@ bool counter_clockwise(Vec2 v0, Vec2 v1, Vec2 v2) {
 
 void validate(const CrnOptions& o, const Model& model) {
   validate(model);
+  // The network is made on a torus (and a strip cut from it), whatever the output.
+  if (o.width < 8 || o.width % 4 != 0)
+    throw InputError(fmt::format("width = {}: must be a multiple of 4, >= 8 (the zigzag honeycomb torus the network is "
+                                 "made on closes up only then)", o.width));
   validate(HoneycombSpec{.width = o.width, .length = o.length, .periodic_y = true, .a = model.a});
   if (o.rules.min_ring < 4) throw InputError(fmt::format("min_ring = {}: must be >= 4 (3-rings are never allowed)", o.rules.min_ring));
-  if (o.rules.min_ring > 6) throw InputError(fmt::format("min_ring = {}: must be <= 6 (a honeycomb has only 6-rings)", o.rules.min_ring));
+  if (o.rules.min_ring > 5)
+    throw InputError(fmt::format("min_ring = {}: must be <= 5 (a switch turns four 6-rings into two 5- and two 7-rings)",
+                                 o.rules.min_ring));
   if (o.rules.max_ring < 7) throw InputError(fmt::format("max_ring = {}: must be >= 7 (a switch makes 7-rings)", o.rules.max_ring));
   if (o.local_radius < 2 || o.local_radius > 20)
     throw InputError(fmt::format("local_radius = {}: must be in [2, 20] bonds", o.local_radius));
@@ -52,6 +58,10 @@ void validate(const CrnOptions& o, const Model& model) {
   auto non_negative = [](double v, const char* name) {
     if (!(v >= 0.0) || !std::isfinite(v)) throw InputError(fmt::format("{} = {}: must be >= 0", name, v));
   };
+  // Attempts per atom: beyond 1e6 the counts overflow (and the run would never end anyway).
+  auto per_atom = [](double v, const char* name) {
+    if (!(v <= 1e6)) throw InputError(fmt::format("{} = {}: must be <= 1e6 per atom", name, v));
+  };
   const CrnSchedule& s = o.schedule;
   positive(s.kT_randomise, "schedule.kT_randomise");
   positive(s.kT_final, "schedule.kT_final");
@@ -59,6 +69,10 @@ void validate(const CrnOptions& o, const Model& model) {
   positive(s.randomise_attempt_limit, "schedule.randomise_attempt_limit");
   non_negative(s.stage_attempts, "schedule.stage_attempts");
   non_negative(s.quench_attempts, "schedule.quench_attempts");
+  per_atom(s.randomise_switches, "schedule.randomise_switches");
+  per_atom(s.randomise_attempt_limit, "schedule.randomise_attempt_limit");
+  per_atom(s.stage_attempts, "schedule.stage_attempts");
+  per_atom(s.quench_attempts, "schedule.quench_attempts");
   if (s.kT_final >= s.kT_randomise)
     throw InputError(fmt::format("schedule.kT_final = {} must be below schedule.kT_randomise = {} (cooling)", s.kT_final, s.kT_randomise));
   if (s.cooling_stages < 1 || s.cooling_stages > 10000)
@@ -380,7 +394,8 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
     const double t = seconds(), eta = done > 0.0 ? t * (planned - done) / done : 0.0;
     run.progress(fmt::format("generate: stage {}/{} kT {:.4f} | attempts {} accepted {} ({:.1f}% now) | E/atom {:.5f} | "
                              "P4 {:.3f} P5 {:.3f} P6 {:.3f} P7 {:.3f} P8 {:.3f} | {:.0f} s, ETA {:.0f} s",
-                             k.stage + 1, plan.size(), plan[std::min<std::size_t>(k.stage, plan.size() - 1)].kT, k.attempts,
+                             std::min<std::size_t>(k.stage + 1, plan.size()), plan.size(),
+                             plan[std::min<std::size_t>(k.stage, plan.size() - 1)].kT, k.attempts,
                              k.accepts, window_attempts ? 100.0 * window_accepts / window_attempts : 0.0, energy / n, p(4),
                              p(5), p(6), p(7), p(8), t, std::max(eta, 0.0)));
     window_attempts = window_accepts = 0;
@@ -430,6 +445,7 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
     }
   }
   report();
+  if (run.progress) run.progress("generate: Monte Carlo done; relaxing the network and its box to zero stress");
   const double mc_seconds = seconds();
   const double mc_cpu_seconds = static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC;
 

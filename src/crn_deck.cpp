@@ -1,6 +1,8 @@
 #include <fmt/format.h>
 
+#include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 #include <toml++/toml.h>
 
@@ -15,17 +17,23 @@ using Setter = std::function<void(const toml::node&, const std::string&)>;
 
 Setter real(double& target) {
   return [&target](const toml::node& node, const std::string& where) {
-    if (auto v = node.value<double>()) { target = *v; return; }
-    throw InputError(fmt::format("{}: must be a number", where));
+    const auto v = node.value<double>();
+    if (!v) throw InputError(fmt::format("{}: must be a number", where));
+    if (!std::isfinite(*v)) throw InputError(fmt::format("{}: must be a finite number, got {}", where, *v));
+    target = *v;
   };
 }
 
+// TOML integers are 64-bit: the range of the target is checked before narrowing, so a value too
+// large for it is refused instead of wrapping around.
 template <typename Int>
 Setter integer(Int& target) {
   return [&target](const toml::node& node, const std::string& where) {
     if (!node.is_integer()) throw InputError(fmt::format("{}: must be an integer", where));
-    const std::int64_t v = *node.value<std::int64_t>();
-    if (v < 0) throw InputError(fmt::format("{}: must be >= 0", where));
+    const std::int64_t v = *node.value_exact<std::int64_t>();
+    const auto most = static_cast<std::uint64_t>(std::numeric_limits<Int>::max());
+    if (v < 0 || static_cast<std::uint64_t>(v) > most)
+      throw InputError(fmt::format("{}: {} must be in [0, {}]", where, v, most));
     target = static_cast<Int>(v);
   };
 }

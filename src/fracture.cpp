@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <functional>
+#include <limits>
 
 #include "crnfrac/balance.hpp"
 #include "crnfrac/error.hpp"
@@ -25,30 +26,29 @@ struct Key {
   std::function<ParameterValue(const FractureConfig&)> get;
 };
 
+// A deck number: finite (NaN and infinity are never meaningful values of a key).
+double finite_number(const toml::node& n, const std::string& where) {
+  const auto v = n.value<double>();
+  if (!v) throw InputError(where + ": must be a number");
+  if (!std::isfinite(*v)) throw InputError(fmt::format("{}: must be a finite number, got {}", where, *v));
+  return *v;
+}
+
 Key real(std::string name, double FractureConfig::*field) {
   return {name,
-          [field](FractureConfig& c, const toml::node& n, const std::string& where) {
-            if (auto v = n.value<double>()) { c.*field = *v; return; }
-            throw InputError(where + ": must be a number");
-          },
+          [field](FractureConfig& c, const toml::node& n, const std::string& where) { c.*field = finite_number(n, where); },
           [field](const FractureConfig& c) { return ParameterValue{c.*field}; }};
 }
 
 Key model_real(std::string name, double Model::*field) {
   return {name,
-          [field](FractureConfig& c, const toml::node& n, const std::string& where) {
-            if (auto v = n.value<double>()) { c.model.*field = *v; return; }
-            throw InputError(where + ": must be a number");
-          },
+          [field](FractureConfig& c, const toml::node& n, const std::string& where) { c.model.*field = finite_number(n, where); },
           [field](const FractureConfig& c) { return ParameterValue{c.model.*field}; }};
 }
 
 Key optional_real(std::string name, std::optional<double> FractureConfig::*field) {
   return {name,
-          [field](FractureConfig& c, const toml::node& n, const std::string& where) {
-            if (auto v = n.value<double>()) { c.*field = *v; return; }
-            throw InputError(where + ": must be a number");
-          },
+          [field](FractureConfig& c, const toml::node& n, const std::string& where) { c.*field = finite_number(n, where); },
           [field](const FractureConfig& c) { return ParameterValue{(c.*field).value_or(NAN)}; }};
 }
 
@@ -160,8 +160,9 @@ void validate(const FractureConfig& c) {
   if ((c.drive_speed > 0.0) != (c.drive_length > 0.0))
     throw InputError(fmt::format("drive_speed = {} and drive_length = {}: a driven start needs both > 0 (or both 0: off)",
                                  c.drive_speed, c.drive_length));
-  if (c.relax_steps < 0 || !(c.relax_tolerance > 0.0))
-    throw InputError("relax_steps must be >= 0 and relax_tolerance > 0");
+  if (c.relax_steps < 0 || c.relax_steps > std::numeric_limits<int>::max() || !(c.relax_tolerance > 0.0))
+    throw InputError(fmt::format("relax_steps = {} must be in [0, {}] and relax_tolerance = {} > 0", c.relax_steps,
+                                 std::numeric_limits<int>::max(), c.relax_tolerance));
 }
 
 // The physics of a run, which a restart must share (not the step limit or output intervals).

@@ -98,6 +98,11 @@ double cut_density(const Network& strip) {
 }
 
 Griffith compute_griffith(const Network& strip, const Model& model, const ElasticConstants& moduli) {
+  // A strip of other units (or a malformed box) cannot relax under this model: say so up front.
+  const double mean = mean_bond_length(strip);
+  if (!(mean > 0.5 * model.a && mean < 2.0 * model.a))
+    throw InputError(fmt::format("the mean bond length {:.4g} is far from the model's a = {:.4g}: a strip of other "
+                                 "units or a malformed geometry (set a, or check the box and positions)", mean, model.a));
   const GripLines g = grip_lines(strip);
   Griffith out;
   out.W = g.width();

@@ -256,6 +256,9 @@ Network read_lammps_data(const std::string& path, const LammpsReadOptions& optio
       parse_number<std::int64_t>(line.tokens[c.count + 2], where);
     }
     r.position = r.position - lo;
+    if (!(std::abs(r.position.x) <= 2 * net.box.length.x && std::abs(r.position.y) <= 2 * net.box.length.y))
+      where.fail(fmt::format("atom {} at ({}, {}) lies outside the box {} x {}", r.id, r.position.x + lo.x,
+                             r.position.y + lo.y, net.box.length.x, net.box.length.y));
     records.push_back(r);
   }
   std::sort(records.begin(), records.end(), [](const AtomRecord& a, const AtomRecord& b) { return a.id < b.id; });
@@ -280,18 +283,25 @@ Network read_lammps_data(const std::string& path, const LammpsReadOptions& optio
         fmt::format("the header says {} bonds but the Bonds section has {} lines", header.bonds.value_or(0), bond_lines));
   if (bonds_section != sections.end()) {
     std::vector<int> degree(net.atom_count(), 0);
+    std::map<std::pair<std::int64_t, std::int64_t>, int> bond_lines;  // atom IDs -> line
     for (const DataLine& line : bonds_section->second.lines) {
       const Where where{path, line.number};
       if (line.tokens.size() != 4) where.fail(fmt::format("a bond line needs 4 columns (id type atom1 atom2), found {}", line.tokens.size()));
       Bond bond{};
+      std::int64_t ids[2];
       for (int k = 0; k < 2; ++k) {
-        const auto id = parse_number<std::int64_t>(line.tokens[2 + k], where);
-        const auto found = index.find(id);
-        if (found == index.end()) where.fail(fmt::format("bond {} names atom {}, which is not in the Atoms section", line.tokens[0], id));
+        ids[k] = parse_number<std::int64_t>(line.tokens[2 + k], where);
+        const auto found = index.find(ids[k]);
+        if (found == index.end()) where.fail(fmt::format("bond {} names atom {}, which is not in the Atoms section", line.tokens[0], ids[k]));
         bond[k] = found->second;
-        if (++degree[bond[k]] > options.max_degree)
-          where.fail(fmt::format("atom {} has more than {} bonds", id, options.max_degree));
       }
+      if (ids[0] == ids[1]) where.fail(fmt::format("bond {} joins atom {} to itself", line.tokens[0], ids[0]));
+      const auto [first, fresh] = bond_lines.emplace(std::minmax(ids[0], ids[1]), line.number);
+      if (!fresh)
+        where.fail(fmt::format("bond {} joins atoms {} and {} again (as on line {})", line.tokens[0], ids[0], ids[1], first->second));
+      for (int k = 0; k < 2; ++k)
+        if (++degree[bond[k]] > options.max_degree)
+          where.fail(fmt::format("atom {} has more than {} bonds", ids[k], options.max_degree));
       net.bonds.push_back(bond);
       const Vec2 d = net.bond_vector(net.bond_count() - 1);
       for (int axis = 0; axis < 2; ++axis)
@@ -305,43 +315,31 @@ Network read_lammps_data(const std::string& path, const LammpsReadOptions& optio
 
 void write_lammps_data(const std::string& path, const Network& net, double mass) {
   const std::vector<Angle> angles = derive_angles(net);
-  const std::string tmp = temporary_name(path);
-  std::FILE* out = std::fopen(tmp.c_str(), "w");
-  if (!out) throw InputError(fmt::format("{}: cannot write LAMMPS data file", path));
-  const auto boundary = [&](int axis) { return net.box.periodic[axis] ? "periodic" : "none"; };
-  fmt::print(out, "{} boundary x {} y {}\n\n", kTitle, boundary(0), boundary(1));
-  fmt::print(out, "{} atoms\n{} bonds\n{} angles\n3 atom types\n1 bond types\n1 angle types\n\n", net.atom_count(),
-             net.bond_count(), angles.size());
-  for (int axis = 0; axis < 2; ++axis) {
-    const char name = "xy"[axis];
-    const auto [lo, hi] = bounds(net, axis);
-    fmt::print(out, "{:.17g} {:.17g} {}lo {}hi\n", lo, hi, name, name);
-  }
-  fmt::print(out, "-0.5 0.5 zlo zhi\n");
-  if (net.box.tilt != 0.0) fmt::print(out, "{:.17g} 0 0 xy xz yz\n", net.box.tilt);  // a sheared statics cell
-  fmt::print(out, "\n");
-  fmt::print(out, "Masses\n\n1 {0:.17g}\n2 {0:.17g}\n3 {0:.17g}\n\nAtoms # angle\n\n", mass);
-  for (std::size_t i = 0; i < net.atom_count(); ++i) {
-    const int type = net.grip.empty() ? 1 : net.grip[i] == Grip::bottom ? 2 : net.grip[i] == Grip::top ? 3 : 1;
-    fmt::print(out, "{} 1 {} {:.17g} {:.17g} 0\n", i + 1, type, net.position[i].x, net.position[i].y);
-  }
-  fmt::print(out, "\nBonds\n\n");
-  for (std::size_t b = 0; b < net.bond_count(); ++b)
-    fmt::print(out, "{} 1 {} {}\n", b + 1, net.bonds[b][0] + 1, net.bonds[b][1] + 1);
-  fmt::print(out, "\nAngles\n\n");
-  for (std::size_t k = 0; k < angles.size(); ++k)
-    fmt::print(out, "{} 1 {} {} {}\n", k + 1, angles[k].end1 + 1, angles[k].vertex + 1, angles[k].end2 + 1);
-  const bool failed = std::ferror(out) != 0;
-  if (std::fclose(out) != 0 || failed) {
-    std::remove(tmp.c_str());
-    throw InputError(fmt::format("{}: cannot write LAMMPS data file", path));
-  }
-  try {
-    commit_temporary(tmp, path);
-  } catch (...) {
-    std::remove(tmp.c_str());
-    throw;
-  }
+  write_text_atomically(path, [&](std::FILE* out) {
+    const auto boundary = [&](int axis) { return net.box.periodic[axis] ? "periodic" : "none"; };
+    fmt::print(out, "{} boundary x {} y {}\n\n", kTitle, boundary(0), boundary(1));
+    fmt::print(out, "{} atoms\n{} bonds\n{} angles\n3 atom types\n1 bond types\n1 angle types\n\n", net.atom_count(),
+               net.bond_count(), angles.size());
+    for (int axis = 0; axis < 2; ++axis) {
+      const char name = "xy"[axis];
+      const auto [lo, hi] = bounds(net, axis);
+      fmt::print(out, "{:.17g} {:.17g} {}lo {}hi\n", lo, hi, name, name);
+    }
+    fmt::print(out, "-0.5 0.5 zlo zhi\n");
+    if (net.box.tilt != 0.0) fmt::print(out, "{:.17g} 0 0 xy xz yz\n", net.box.tilt);  // a sheared statics cell
+    fmt::print(out, "\n");
+    fmt::print(out, "Masses\n\n1 {0:.17g}\n2 {0:.17g}\n3 {0:.17g}\n\nAtoms # angle\n\n", mass);
+    for (std::size_t i = 0; i < net.atom_count(); ++i) {
+      const int type = net.grip.empty() ? 1 : net.grip[i] == Grip::bottom ? 2 : net.grip[i] == Grip::top ? 3 : 1;
+      fmt::print(out, "{} 1 {} {:.17g} {:.17g} 0\n", i + 1, type, net.position[i].x, net.position[i].y);
+    }
+    fmt::print(out, "\nBonds\n\n");
+    for (std::size_t b = 0; b < net.bond_count(); ++b)
+      fmt::print(out, "{} 1 {} {}\n", b + 1, net.bonds[b][0] + 1, net.bonds[b][1] + 1);
+    fmt::print(out, "\nAngles\n\n");
+    for (std::size_t k = 0; k < angles.size(); ++k)
+      fmt::print(out, "{} 1 {} {} {}\n", k + 1, angles[k].end1 + 1, angles[k].vertex + 1, angles[k].end2 + 1);
+  });
 }
 
 }  // namespace crnfrac

@@ -6,6 +6,9 @@
 #include <fmt/format.h>
 
 #include <cstdio>
+#include <iostream>
+#include <new>
+#include <system_error>
 
 #include "cli/commands.hpp"
 #include "crnfrac/error.hpp"
@@ -46,9 +49,25 @@ int main(int argc, char** argv) {
   } catch (const crnfrac::InputError& e) {
     if (root) fmt::print(stderr, "crnfrac: error: {}\n", e.what());
     status = crnfrac::kInputErrorExit;
+  } catch (const std::bad_alloc&) {
+    fmt::print(stderr, "crnfrac: error: out of memory on rank {}: the input is too large for this machine\n",
+               crnfrac::mpi_rank());
+    // The other ranks may wait in a collective call for this one: only an abort ends them.
+    if (crnfrac::mpi_size() > 1) MPI_Abort(MPI_COMM_WORLD, crnfrac::kInputErrorExit);
+    status = crnfrac::kInputErrorExit;
+  } catch (const std::system_error& e) {  // fmt::print into a full disk or a closed pipe
+    fmt::print(stderr, "crnfrac: error: cannot write: {}\n", crnfrac::system_reason(e.code().value()));
+    if (crnfrac::mpi_size() > 1) MPI_Abort(MPI_COMM_WORLD, crnfrac::kInputErrorExit);
+    status = crnfrac::kInputErrorExit;
   } catch (const std::exception& e) {
     fmt::print(stderr, "crnfrac: internal error on rank {}: {}\n", crnfrac::mpi_rank(), e.what());
     MPI_Abort(MPI_COMM_WORLD, 1);
+  }
+  // Output lost on a full disk or a closed pipe is an error too, not a silent success.
+  std::cout.flush();
+  if (status == 0 && (!std::cout || std::fflush(stdout) != 0 || std::ferror(stdout))) {
+    fmt::print(stderr, "crnfrac: error: cannot write to standard output: {}\n", crnfrac::system_reason(errno));
+    status = crnfrac::kInputErrorExit;
   }
   crnfrac::petsc_finalize();  // no-op unless a subcommand started PETSc
   MPI_Finalize();

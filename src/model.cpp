@@ -2,13 +2,15 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 #include "crnfrac/error.hpp"
 
 namespace crnfrac {
 
 void validate(const Model& m) {
   auto require = [](bool ok, const char* key, double value, const char* range) {
-    if (!ok) throw InputError(fmt::format("model parameter {} = {} is out of range: {}", key, value, range));
+    if (!ok || !std::isfinite(value)) throw InputError(fmt::format("model parameter {} = {} is out of range: {}", key, value, range));
   };
   require(m.a > 0.0, "a", m.a, "must be > 0");
   require(m.k_r > 0.0, "k_r", m.k_r, "must be > 0");

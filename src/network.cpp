@@ -60,9 +60,19 @@ std::vector<Angle> derive_angles(const Network& net) {
 }
 
 void validate(const Network& net, const std::string& source, int max_degree) {
-  if (!(net.box.length.x > 0.0) || !(net.box.length.y > 0.0))
-    throw InputError(fmt::format("{}: box lengths must be positive, got {} x {}", source,
+  if (!(net.box.length.x > 0.0) || !(net.box.length.y > 0.0) || !std::isfinite(net.box.length.x) ||
+      !std::isfinite(net.box.length.y))
+    throw InputError(fmt::format("{}: box lengths must be finite and positive, got {} x {}", source,
                                  net.box.length.x, net.box.length.y));
+  // Atoms belong in the box (a free axis may bulge a little past it): a NaN or a far-away atom
+  // would only fail later, and misleadingly, in the partition or the physics.
+  for (std::size_t i = 0; i < net.atom_count(); ++i) {
+    const Vec2 p = net.position[i];
+    if (!(p.x >= -net.box.length.x && p.x <= 2 * net.box.length.x && p.y >= -net.box.length.y &&
+          p.y <= 2 * net.box.length.y))
+      throw InputError(fmt::format("{}: atom {} at ({}, {}) lies outside the box {} x {} (or is not a number)", source,
+                                   i, p.x, p.y, net.box.length.x, net.box.length.y));
+  }
   if (!net.grip.empty() && net.grip.size() != net.atom_count())
     throw InputError(fmt::format("{}: {} grip labels for {} atoms", source, net.grip.size(),
                                  net.atom_count()));

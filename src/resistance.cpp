@@ -25,10 +25,22 @@ void check(PetscErrorCode code, const char* call) {
 }
 #define CRNFRAC_PETSC(call) check((call), #call)
 
-// Options are the user's: a rejected one is an input error (PETSc has printed which one and why).
+// PETSc's own report of an error (a traceback of many lines) is replaced by its first message,
+// kept here for crnfrac's one-line error.
+std::string g_petsc_message;
+PetscErrorCode keep_first_message(MPI_Comm, int, const char*, const char*, PetscErrorCode code, PetscErrorType type,
+                                  const char* message, void*) {
+  if (type == PETSC_ERROR_INITIAL) {
+    g_petsc_message = message ? message : "";
+    std::replace(g_petsc_message.begin(), g_petsc_message.end(), '\n', ' ');
+  }
+  return code;
+}
+
+// Options are the user's: a rejected one is an input error.
 void check_options(PetscErrorCode code, const std::string& prefix) {
   if (code != 0)
-    throw InputError(fmt::format("PETSc options -{}*: rejected (PETSc error {}, reported above)", prefix,
+    throw InputError(fmt::format("PETSc options -{}*: rejected: {} (PETSc error {})", prefix, petsc_error_message(),
                                  static_cast<int>(code)));
 }
 
@@ -85,8 +97,11 @@ void petsc_initialize() {
   CRNFRAC_PETSC(PetscOptionsSetValue(nullptr, "-no_signal_handler", nullptr));
   PETSC_COMM_WORLD = MPI_COMM_WORLD;
   CRNFRAC_PETSC(PetscInitializeNoArguments());
+  CRNFRAC_PETSC(PetscPushErrorHandler(keep_first_message, nullptr));
   g_petsc_started_here = true;
 }
+
+std::string petsc_error_message() { return g_petsc_message; }
 
 void petsc_finalize() {
   if (!g_petsc_started_here) return;

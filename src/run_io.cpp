@@ -4,9 +4,9 @@
 
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <limits>
 #include <optional>
+#include <utility>
 #include <stdexcept>
 #include <type_traits>
 
@@ -24,12 +24,12 @@ constexpr const char* kReference = "/particles/reference";
 constexpr const char* kBreakTime = "/connectivity/break_time";
 constexpr const char* kSeed = "/connectivity/seed";
 
-void check(herr_t status, const std::string& what) {
-  if (status < 0) throw std::runtime_error("HDF5: cannot " + what);
-}
+// Every rank makes the same calls on the run file, inside the RunFile's h5::CollectiveScope: a
+// failure on one rank (a full disk) raises InputError on all, before the next collective call.
+void check(herr_t status, const std::string& what) { h5::agree(status >= 0, what); }
 
 h5::Handle check(hid_t id, const std::string& what, herr_t (*close)(hid_t)) {
-  if (id < 0) throw std::runtime_error("HDF5: cannot " + what);
+  h5::agree(id >= 0, what);
   return {id, close};
 }
 
@@ -44,6 +44,7 @@ void create_series(hid_t file, const std::string& name, hid_t type, std::vector<
   auto space = check(H5Screate_simple(static_cast<int>(dims.size()), dims.data(), maxdims.data()), "dataspace", H5Sclose);
   auto dcpl = check(H5Pcreate(H5P_DATASET_CREATE), "property list", H5Pclose);
   H5Pset_chunk(dcpl, static_cast<int>(chunk.size()), chunk.data());
+  H5Pset_fill_time(dcpl, H5D_FILL_TIME_NEVER);  // every row is written: filling first only costs I/O
   auto lcpl = check(H5Pcreate(H5P_LINK_CREATE), "property list", H5Pclose);
   H5Pset_create_intermediate_group(lcpl, 1);
   check(H5Dcreate2(file, name.c_str(), type, space, lcpl, dcpl, H5P_DEFAULT), "create " + name, H5Dclose);
@@ -77,7 +78,8 @@ void write_rows(hid_t set, hid_t mem_type, hsize_t frame, const std::vector<std:
     while (e < rows.size() && rows[e] == rows[e - 1] + 1) ++e;
     const hsize_t start[3] = {frame, static_cast<hsize_t>(rows[k]), 0};
     const hsize_t count[3] = {1, e - k, cols};
-    check(H5Sselect_hyperslab(space, H5S_SELECT_OR, start, nullptr, count, nullptr), "select rows");
+    if (H5Sselect_hyperslab(space, H5S_SELECT_OR, start, nullptr, count, nullptr) < 0)  // local: counts differ by rank
+      throw std::runtime_error("HDF5: cannot select rows");
     k = e;
   }
   const hsize_t n = std::max<hsize_t>(1, rows.size() * cols);
@@ -160,13 +162,7 @@ void write_xdmf(const std::string& path, std::size_t atoms, std::size_t bonds, c
                        slab(std::string(kBroken) + "/value", f, bonds, 0, "Int", 1));
   }
   xml += "  </Grid>\n </Domain>\n</Xdmf>\n";
-  const std::string out = xdmf_name(path), tmp = temporary_name(out);
-  {
-    std::ofstream file(tmp);
-    file << xml;
-    if (!file) throw InputError(fmt::format("{}: cannot write the XDMF companion", out));
-  }
-  commit_temporary(tmp, out);
+  write_text_atomically(xdmf_name(path), [&](std::FILE* file) { fmt::print(file, "{}", xml); });
 }
 
 }  // namespace
@@ -193,6 +189,8 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
     : path_(path), comm_(comm), bonds_(net.bonds), atoms_(net.atom_count()) {
   h5::quiet_errors();
   const std::string partial = partial_name(path);
+  h5::CollectiveScope scope(comm, partial);
+  h5::reserve_space(frame_bytes(), restart ? "reopen the run file" : "create the run file");
   auto fapl = check(H5Pcreate(H5P_FILE_ACCESS), "property list", H5Pclose);
   H5Pset_fapl_mpio(fapl, comm, MPI_INFO_NULL);
   H5Pset_libver_bounds(fapl, H5F_LIBVER_V18, H5F_LIBVER_LATEST);
@@ -224,6 +222,7 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
                                    std::string(kPosition) + "/time", std::string(kBroken) + "/value",
                                    std::string(kIntactBonds) + "/value"})
       extend(file_, name, frames);
+    write_parameters(file_, parameters);  // this run's keys (steps, intervals), not the interrupted run's
     return;
   }
   file_ = H5Fcreate(partial.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, fapl);
@@ -258,6 +257,8 @@ RunFile::~RunFile() {
 }
 
 void RunFile::write_frame(const Dynamics& dyn) {
+  h5::CollectiveScope scope(comm_, partial_name(path_));
+  h5::reserve_space(frame_bytes(), fmt::format("write frame {}", frames_));
   const hsize_t f = frames_;
   const bool root = is_root(comm_);
   std::vector<std::int32_t> rows;
@@ -282,7 +283,11 @@ void RunFile::write_frame(const Dynamics& dyn) {
   frames_ = f + 1;
 }
 
-void RunFile::flush() { check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "flush the run file"); }
+void RunFile::flush() {
+  h5::CollectiveScope scope(comm_, partial_name(path_));
+  h5::reserve_space(0, "flush the run file");
+  check(H5Fflush(file_, H5F_SCOPE_GLOBAL), "write the run file (flushing it failed)");
+}
 
 std::vector<double> break_times(const std::vector<std::int64_t>& break_step, double dt) {
   std::vector<double> t(break_step.size());
@@ -292,6 +297,8 @@ std::vector<double> break_times(const std::vector<std::int64_t>& break_step, dou
 }
 
 void RunFile::finish(const ObservableSeries& s, const BreakHistory& breaks) {
+  std::optional<h5::CollectiveScope> scope(std::in_place, comm_, partial_name(path_));
+  h5::reserve_space(frame_bytes() + 8 * (bonds_.size() + 16 * s.size()), "write the observables and break history");
   write_observable(file_, "total_energy", s.step, s.time, s.total);
   write_observable(file_, "kinetic_energy", s.step, s.time, s.kinetic);
   write_observable(file_, "potential_energy", s.step, s.time, s.potential);
@@ -332,9 +339,8 @@ void RunFile::finish(const ObservableSeries& s, const BreakHistory& breaks) {
     h5::write(conn, "break_time", {breaks.break_time.size()}, breaks.break_time.data());
     h5::write(conn, "seed", {breaks.seed.size()}, reinterpret_cast<const std::int8_t*>(breaks.seed.data()));
   }
-  H5Fclose(file_);
-  file_ = H5I_INVALID_HID;
-  MPI_Barrier(comm_);
+  check(H5Fclose(std::exchange(file_, H5I_INVALID_HID)), "write the run file (closing it failed)");
+  scope.reset();
   std::optional<std::string> error;
   if (is_root(comm_)) {
     try {

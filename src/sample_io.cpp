@@ -1,10 +1,13 @@
 #include "crnfrac/sample_io.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <stdexcept>
+#include <system_error>
 
 #include "crnfrac/error.hpp"
 #include "crnfrac/version.hpp"
@@ -18,8 +21,45 @@ constexpr const char* kParticles = "/particles/network";
 std::string temporary_name(const std::string& path) { return fmt::format("{}.tmp{}", path, getpid()); }
 
 void commit_temporary(const std::string& temporary, const std::string& path) {
+  // The data reach the disk before the name does: after a crash the final name holds the whole
+  // file or the previous one.
+  const int fd = ::open(temporary.c_str(), O_RDONLY);
+  if (fd < 0 || ::fsync(fd) != 0) {
+    const int errnum = errno;
+    if (fd >= 0) ::close(fd);
+    throw InputError(fmt::format("{}: cannot write: {}", path, system_reason(errnum)));
+  }
+  ::close(fd);
   if (std::rename(temporary.c_str(), path.c_str()) != 0)
-    throw InputError(fmt::format("{}: cannot write (rename from {} failed)", path, temporary));
+    throw InputError(fmt::format("{}: cannot write (rename from {} failed: {})", path, temporary, system_reason(errno)));
+}
+
+void abandon_temporary(const std::string& temporary, const std::string& path) {
+  std::remove(temporary.c_str());
+  try {
+    throw;
+  } catch (const InputError& e) {
+    std::string message = e.what();
+    for (auto at = message.find(temporary); at != std::string::npos; at = message.find(temporary, at + path.size()))
+      message.replace(at, temporary.size(), path);
+    throw InputError(message);
+  } catch (const std::system_error& e) {  // fmt::print on a full disk
+    throw InputError(fmt::format("{}: cannot write: {}", path, system_reason(e.code().value())));
+  }
+}
+
+std::FILE* open_temporary(const std::string& temporary, const std::string& path) {
+  std::FILE* file = std::fopen(temporary.c_str(), "w");
+  if (!file) throw InputError(fmt::format("{}: cannot create file: {}", path, system_reason(errno)));
+  return file;
+}
+
+void close_temporary(std::FILE* file, const std::string& path) {
+  errno = 0;
+  const bool flushed = std::fflush(file) == 0 && !std::ferror(file);
+  const int errnum = errno;
+  if (std::fclose(file) != 0 || !flushed)
+    throw InputError(fmt::format("{}: cannot write: {}", path, system_reason(errnum ? errnum : errno)));
 }
 
 void write_h5md_header(hid_t file) {
@@ -109,6 +149,7 @@ Network read_network(hid_t file, const std::string& path, const std::string& par
   const auto bond_shape = h5::shape(file, "/connectivity/bonds", path);
   if (bond_shape.size() != 2 || bond_shape[1] != 2)
     throw InputError(fmt::format("{}: /connectivity/bonds must be an M x 2 dataset", path));
+  if (bond_shape[0] == 0) throw InputError(fmt::format("{}: the sample has no bonds", path));
   const auto bonds = h5::read_integers(file, "/connectivity/bonds", path);
   net.bonds.resize(bond_shape[0]);
   for (std::size_t b = 0; b < net.bonds.size(); ++b) {
@@ -138,9 +179,13 @@ Parameters read_parameters(hid_t file, const std::string& path) {
   return parameters;
 }
 
+bool is_run_file(hid_t file) { return h5::is_group(file, std::string(kParticles) + "/position"); }
+
 Sample read_sample(const std::string& path) {
   h5::Handle file = h5::open_file(path);
   if (!h5::exists(file, "/h5md")) throw InputError(fmt::format("{}: no /h5md group: not an H5MD file", path));
+  if (is_run_file(file))
+    throw InputError(fmt::format("{}: is a run file of crnfrac fracture (time-dependent positions), not a sample file", path));
   Sample s;
   s.network = read_network(file, path, kParticles);
   s.parameters = read_parameters(file, path);

@@ -44,5 +44,15 @@ foreach(script ${cli_tests})
   set(work ${CMAKE_CURRENT_BINARY_DIR}/work/cli_${name})
   file(MAKE_DIRECTORY ${work})
   add_test(NAME cli_${name} COMMAND bash ${script} WORKING_DIRECTORY ${work})
-  set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli)
+  # 77: the script cannot run here (e.g. the full-disk cases need root to mount a tmpfs) and says why
+  set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli SKIP_RETURN_CODE 77)
 endforeach()
+
+# The readers' fuzz harness: seeded random mutations of a valid sample, run file, fracture deck,
+# generate deck and LAMMPS data file, 500 of each (tests/fuzz/fuzz_readers.cpp).
+add_executable(fuzz_readers fuzz/fuzz_readers.cpp)
+target_link_libraries(fuzz_readers PRIVATE crnfrac_core)
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/work/fuzz_readers)
+add_test(NAME fuzz_readers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz.sh $<TARGET_FILE:fuzz_readers>
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/work/fuzz_readers)
+set_tests_properties(fuzz_readers PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS fuzz TIMEOUT 300)

@@ -21,6 +21,8 @@ namespace crnfrac {
 // no-op once PETSc runs (every ResistanceSolver calls it). It reads PETSC_OPTIONS and petscrc files
 // and installs no signal handler. petsc_finalize() must precede MPI_Finalize; it is a no-op unless
 // petsc_initialize() started PETSc.
+// The first message of the last PETSc error (PETSc prints no traceback once crnfrac runs it).
+std::string petsc_error_message();
 void petsc_initialize();
 void petsc_finalize();
 

@@ -65,6 +65,8 @@ public:
   static std::string partial_name(const std::string& path) { return path + ".partial"; }
 
 private:
+  // One frame on disk: positions, broken flags and intact bonds, step and time.
+  std::uintmax_t frame_bytes() const { return 16 * atoms_ + 9 * bonds_.size() + 16; }
   std::string path_;
   MPI_Comm comm_;
   hid_t file_ = H5I_INVALID_HID;

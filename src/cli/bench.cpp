@@ -101,16 +101,16 @@ void add_bench(CLI::App& app) {
   auto opt = std::make_shared<Options>();
   opt->dynamics.kernel.eta = 1.5;
   opt->dynamics.dt = 0.02;
-  cmd->add_option("--width", opt->spec.width, "honeycomb atom levels across y")->capture_default_str();
-  cmd->add_option("--length", opt->spec.length, "honeycomb atoms per level along x")->capture_default_str();
+  cmd->add_option("--width", opt->spec.width, "honeycomb atom levels across y")->capture_default_str()->check(positive);
+  cmd->add_option("--length", opt->spec.length, "honeycomb atoms per level along x")->capture_default_str()->check(positive);
   cmd->add_option("--sample", opt->sample, "benchmark this strip sample instead (H5MD)")->check(CLI::ExistingFile);
   add_model_options(cmd, opt->model);
-  cmd->add_option("--eta", opt->dynamics.kernel.eta, "Kelvin viscosity eta")->capture_default_str();
-  cmd->add_option("--dt", opt->dynamics.dt, "time step")->capture_default_str();
-  cmd->add_option("--strain", opt->strain, "affine grip strain Delta/W (a seed crack of length W is cut)")->capture_default_str();
-  cmd->add_option("--steps", opt->steps, "time steps")->capture_default_str()->check(CLI::PositiveNumber);
+  cmd->add_option("--eta", opt->dynamics.kernel.eta, "Kelvin viscosity eta")->capture_default_str()->check(non_negative);
+  cmd->add_option("--dt", opt->dynamics.dt, "time step")->capture_default_str()->check(positive);
+  cmd->add_option("--strain", opt->strain, "affine grip strain Delta/W (a seed crack of length W is cut)")->capture_default_str()->check(non_negative);
+  cmd->add_option("--steps", opt->steps, "time steps")->capture_default_str()->check(positive);
   cmd->add_option("--balance-every", opt->balance.every, "steps between load-balance checks (0: never)")
-      ->capture_default_str()->check(CLI::NonNegativeNumber);
+      ->capture_default_str()->check(non_negative);
   cmd->add_option("--strip", opt->strip,
                   "R/P: time the force kernel alone on one core, on strip R of P and on the whole network (ghosts held "
                   "still, --steps evaluations each)")

@@ -4,8 +4,10 @@
 #include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
+#include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "crnfrac/model.hpp"
 #include "crnfrac/parallel.hpp"
@@ -19,9 +21,20 @@ void add_model_options(CLI::App* cmd, Model& model);
 // An input file option that must name an existing file (checked by CLI11, one-line error).
 CLI::Option* add_input_file(CLI::App* cmd, std::string& path, const std::string& what);
 
-// Accepts numbers > 0 and says so when it rejects one (CLI11's PositiveNumber prints the whole
-// range of double instead).
-extern const CLI::Validator positive;
+// Numeric options: finite numbers in a range, with a one-line message naming the range (CLI11's
+// PositiveNumber prints the whole range of double instead, and its Range lets NaN through).
+CLI::Validator number_in(double lo, double hi, const std::string& range);
+extern const CLI::Validator positive;      // finite, > 0
+extern const CLI::Validator non_negative;  // finite, >= 0
+extern const CLI::Validator finite;        // any finite number
+
+// Collective, before any work: every output must be writable (its folder exists; it is not a
+// directory, device or other non-regular file), and none may be one of the inputs (same file by
+// path or inode, which the write would destroy). Empty names are skipped. InputError otherwise.
+void check_outputs(const std::vector<std::string>& outputs, const std::vector<std::string>& inputs);
+
+// Collective: runs `work` (writing a file) on rank 0 only; its InputError is raised on every rank.
+void on_root(const std::function<void()>& work);
 
 // Prints on rank 0 only.
 template <typename... Args>

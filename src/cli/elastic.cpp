@@ -45,11 +45,11 @@ void add_elastic(CLI::App& app) {
   auto opt = std::make_shared<Options>();
   add_input_file(cmd, opt->input, "torus sample file (H5MD), periodic in x and y");
   add_model_options(cmd, opt->model);
-  cmd->add_option("--strain", opt->strain, "amplitude of the +- strains (central differences)")->capture_default_str();
+  cmd->add_option("--strain", opt->strain, "amplitude of the +- strains (central differences)")->capture_default_str()->check(positive);
   auto* xx = cmd->add_option("--strain-xx", opt->strain_xx,
                              "with --strain-yy: pre-strain F0 = diag(1 + exx, 1 + eyy) of the torus as stored, for "
-                             "the incremental moduli and the strained Rayleigh speed along x");
-  auto* yy = cmd->add_option("--strain-yy", opt->strain_yy, "pre-strain along y (a fracture strip at Delta: Delta/W)");
+                             "the incremental moduli and the strained Rayleigh speed along x")->check(finite);
+  auto* yy = cmd->add_option("--strain-yy", opt->strain_yy, "pre-strain along y (a fracture strip at Delta: Delta/W)")->check(finite);
   cmd->add_flag("--json", opt->json, "print a JSON record");
   cmd->callback([opt, xx, yy] {
     validate(opt->model);

@@ -11,16 +11,10 @@ namespace crnfrac::cli {
 namespace {
 
 void write_forces(const std::string& path, const std::vector<Vec2>& forces) {
-  const std::string tmp = temporary_name(path);
-  std::FILE* out = std::fopen(tmp.c_str(), "w");
-  if (!out) throw InputError(fmt::format("{}: cannot write forces file", path));
-  fmt::print(out, "# index fx fy\n");
-  for (std::size_t i = 0; i < forces.size(); ++i) fmt::print(out, "{} {:.17g} {:.17g}\n", i, forces[i].x, forces[i].y);
-  if (std::fclose(out) != 0) {
-    std::remove(tmp.c_str());
-    throw InputError(fmt::format("{}: cannot write forces file", path));
-  }
-  commit_temporary(tmp, path);
+  write_text_atomically(path, [&](std::FILE* out) {
+    fmt::print(out, "# index fx fy\n");
+    for (std::size_t i = 0; i < forces.size(); ++i) fmt::print(out, "{} {:.17g} {:.17g}\n", i, forces[i].x, forces[i].y);
+  });
 }
 
 }  // namespace
@@ -39,11 +33,12 @@ void add_energy(CLI::App& app) {
   cmd->add_flag("--json", opt->json, "print a JSON record");
   cmd->callback([opt] {
     validate(opt->model);
+    check_outputs({opt->forces}, {opt->input});
     const Sample sample = read_sample(opt->input);
     const Network& net = sample.network;
     std::vector<Vec2> forces(net.atom_count());
     const ForceResult r = evaluate(net, derive_angles(net), opt->model, forces);
-    if (!opt->forces.empty() && is_root()) write_forces(opt->forces, forces);
+    if (!opt->forces.empty()) on_root([&] { write_forces(opt->forces, forces); });
     if (opt->json) {
       print_json({{"atoms", net.atom_count()}, {"bonds", net.bond_count()}, {"E_bond", r.energy.bond},
                   {"E_angle", r.energy.angle}, {"E_total", r.energy.total()}});

@@ -16,8 +16,9 @@ void add_export(CLI::App& app) {
   cmd->add_option("-o,--output", opt->output, "LAMMPS data file to write")->required();
   cmd->add_option("--mass", opt->mass, "atom mass written to Masses")->capture_default_str()->check(positive);
   cmd->callback([opt] {
+    check_outputs({opt->output}, {opt->input});
     const Sample sample = read_sample(opt->input);
-    if (is_root()) write_lammps_data(opt->output, sample.network, opt->mass);
+    on_root([&] { write_lammps_data(opt->output, sample.network, opt->mass); });
     say("wrote {}: {} atoms, {} bonds\n", opt->output, sample.network.atom_count(), sample.network.bond_count());
   });
 }

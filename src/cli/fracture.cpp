@@ -6,6 +6,7 @@
 #include "crnfrac/error.hpp"
 #include "crnfrac/fracture.hpp"
 #include "crnfrac/lattice.hpp"
+#include "crnfrac/run_io.hpp"
 #include "crnfrac/sample_io.hpp"
 
 namespace crnfrac::cli {
@@ -78,6 +79,9 @@ void add_fracture(CLI::App& app) {
   cmd->add_flag("--json", opt->json, "print a final JSON record on stdout");
   cmd->callback([opt] {
     const FractureConfig config = read_fracture_config(opt->deck, opt->set);
+    check_outputs({opt->output, RunFile::partial_name(opt->output), checkpoint_name(opt->output, 0),
+                   checkpoint_name(opt->output, 1)},
+                  {opt->deck, config.sample, config.torus});
     const Sample sample = read_sample(config.sample);
     const auto [bottom, top] = grip_levels(sample.network, config.sample);  // InputError without grip rows
     const double separation = top - bottom;

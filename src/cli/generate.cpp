@@ -84,10 +84,10 @@ void add_generate(CLI::App& app) {
   cmd->add_flag("!--no-elastic", opt->elastic, "skip measuring B, mu, c_R of the torus");
   cmd->add_option("--checkpoint", opt->checkpoint, "checkpoint file (default: OUTPUT.checkpoint)");
   cmd->add_option("--checkpoint-seconds", opt->checkpoint_seconds, "wall time between checkpoints")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(positive);
   cmd->add_flag("--resume", opt->resume, "continue from the checkpoint");
   cmd->add_option("--progress-seconds", opt->progress_seconds, "wall time between progress lines on stderr")
-      ->capture_default_str()->check(CLI::PositiveNumber);
+      ->capture_default_str()->check(positive);
   cmd->add_flag("-q,--quiet", opt->quiet, "no progress lines");
   cmd->add_option("-o,--output", opt->output, "sample file to write (H5MD)")->required();
 
@@ -111,54 +111,50 @@ void add_generate(CLI::App& app) {
 
     CrnRun run;
     run.checkpoint = opt->checkpoint.empty() ? opt->output + ".checkpoint" : opt->checkpoint;
+    check_outputs({opt->output, run.checkpoint}, {opt->deck});
     run.checkpoint_seconds = opt->checkpoint_seconds;
     run.resume = opt->resume;
     run.progress_seconds = opt->progress_seconds;
     if (!opt->quiet) run.progress = [](const std::string& line) { fmt::print(stderr, "{}\n", line); };
 
     // Generation is serial on rank 0 (the result cannot depend on the rank count); others wait.
-    std::optional<std::string> error;
-    if (is_root()) {
-      try {
-        CrnResult result = generate_crn(options, model, run);
-        Parameters params = describe(options, model, opt->deck);
-        params.insert(result.figures.begin(), result.figures.end());
-        const RingStatistics quality = ring_statistics(result.torus, model);
-        add_quality(params, quality);
-        if (opt->elastic) {
-          const ElasticConstants c = measure_elastic(result.torus, model);
-          params["B"] = c.B;
-          params["mu"] = c.mu;
-          params["mu_simple"] = c.mu_simple;
-          params["C11"] = c.C11;
-          params["C22"] = c.C22;
-          params["c_l"] = c.c_l;
-          params["c_t"] = c.c_t;
-          params["c_R"] = c.c_R;
-          params["density"] = c.density;  // of the torus: the strip's grip-to-grip area is a little smaller
-        }
-        Network out = result.torus;
-        params["periodic_y"] = std::int64_t{opt->periodic_y};
-        if (!opt->periodic_y) params["seam_bonds_cut"] = cut_to_strip(out);
-        write_sample(opt->output, out, params);
-        std::remove(run.checkpoint.c_str());
-        fmt::print(stderr, "wrote {}: {} atoms, {} bonds, box {:.6g} x {:.6g}; P5 {:.3f} P6 {:.3f} P7 {:.3f}, "
-                   "rms angle {:.2f} deg\n", opt->output, out.atom_count(), out.bond_count(), out.box.length.x,
-                   out.box.length.y, quality.fraction(5), quality.fraction(6), quality.fraction(7),
-                   quality.rms_angle_deviation_deg);
-        const auto attempts = std::get<std::int64_t>(params["attempts"]);
-        const double local_cpu = result.mc_cpu_seconds - result.global_relax_cpu_seconds;
-        fmt::print(stderr, "timing: monte carlo {:.1f} s wall, {:.1f} s cpu ({:.1f} s in global relaxations), {} attempts, "
-                   "{:.0f} attempts/s wall, {:.1f} us/attempt cpu ({:.1f} without global relaxations); "
-                   "generation {:.1f} s wall, {:.1f} s cpu\n", result.mc_seconds, result.mc_cpu_seconds,
-                   result.global_relax_cpu_seconds, attempts, attempts / std::max(result.mc_seconds, 1e-9),
-                   1e6 * result.mc_cpu_seconds / std::max<double>(attempts, 1),
-                   1e6 * local_cpu / std::max<double>(attempts, 1), result.seconds, result.cpu_seconds);
-      } catch (const InputError& e) {
-        error = e.what();
+    on_root([&] {
+      CrnResult result = generate_crn(options, model, run);
+      Parameters params = describe(options, model, opt->deck);
+      params.insert(result.figures.begin(), result.figures.end());
+      const RingStatistics quality = ring_statistics(result.torus, model);
+      add_quality(params, quality);
+      if (opt->elastic) {
+        if (run.progress) run.progress("generate: measuring the elastic constants of the torus (B, mu, c_R)");
+        const ElasticConstants c = measure_elastic(result.torus, model);
+        params["B"] = c.B;
+        params["mu"] = c.mu;
+        params["mu_simple"] = c.mu_simple;
+        params["C11"] = c.C11;
+        params["C22"] = c.C22;
+        params["c_l"] = c.c_l;
+        params["c_t"] = c.c_t;
+        params["c_R"] = c.c_R;
+        params["density"] = c.density;  // of the torus: the strip's grip-to-grip area is a little smaller
       }
-    }
-    raise_if_any(MPI_COMM_WORLD, error);
+      Network out = result.torus;
+      params["periodic_y"] = std::int64_t{opt->periodic_y};
+      if (!opt->periodic_y) params["seam_bonds_cut"] = cut_to_strip(out);
+      write_sample(opt->output, out, params);
+      std::remove(run.checkpoint.c_str());
+      fmt::print(stderr, "wrote {}: {} atoms, {} bonds, box {:.6g} x {:.6g}; P5 {:.3f} P6 {:.3f} P7 {:.3f}, "
+                 "rms angle {:.2f} deg\n", opt->output, out.atom_count(), out.bond_count(), out.box.length.x,
+                 out.box.length.y, quality.fraction(5), quality.fraction(6), quality.fraction(7),
+                 quality.rms_angle_deviation_deg);
+      const auto attempts = std::get<std::int64_t>(params["attempts"]);
+      const double local_cpu = result.mc_cpu_seconds - result.global_relax_cpu_seconds;
+      fmt::print(stderr, "timing: monte carlo {:.1f} s wall, {:.1f} s cpu ({:.1f} s in global relaxations), {} attempts, "
+                 "{:.0f} attempts/s wall, {:.1f} us/attempt cpu ({:.1f} without global relaxations); "
+                 "generation {:.1f} s wall, {:.1f} s cpu\n", result.mc_seconds, result.mc_cpu_seconds,
+                 result.global_relax_cpu_seconds, attempts, attempts / std::max(result.mc_seconds, 1e-9),
+                 1e6 * result.mc_cpu_seconds / std::max<double>(attempts, 1),
+                 1e6 * local_cpu / std::max<double>(attempts, 1), result.seconds, result.cpu_seconds);
+    });
   });
 }
 

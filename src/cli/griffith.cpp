@@ -20,8 +20,8 @@ void add_griffith(CLI::App& app) {
   auto opt = std::make_shared<Options>();
   add_input_file(cmd, opt->input, "strip sample file (H5MD): periodic in x, grips at the bottom and top");
   add_model_options(cmd, opt->model);
-  cmd->add_option("--B", opt->B, "2D bulk modulus for the continuum value (default: closed form for a honeycomb, else the sample's /parameters B)");
-  cmd->add_option("--mu", opt->mu, "2D shear modulus for the continuum value (default as for --B)");
+  cmd->add_option("--B", opt->B, "2D bulk modulus for the continuum value (default: closed form for a honeycomb, else the sample's /parameters B)")->check(finite);
+  cmd->add_option("--mu", opt->mu, "2D shear modulus for the continuum value (default as for --B)")->check(finite);
   cmd->add_flag("--json", opt->json, "print a JSON record");
   cmd->callback([opt] {
     validate(opt->model);

@@ -21,6 +21,7 @@ void add_lattice(CLI::App& app) {
   cmd->add_option("--a", opt->spec.a, "bond length a")->capture_default_str()->check(positive);
   cmd->add_option("-o,--output", opt->output, "sample file to write (H5MD)")->required();
   cmd->callback([opt] {
+    check_outputs({opt->output}, {});
     opt->spec.orientation = opt->orientation == "zigzag" ? Orientation::zigzag : Orientation::armchair;
     const Network net = make_honeycomb(opt->spec);
     const Parameters params{
@@ -32,7 +33,7 @@ void add_lattice(CLI::App& app) {
         {"periodic_y", std::int64_t{opt->spec.periodic_y}},
         {"cut_density", honeycomb_cut_density(opt->spec.orientation, opt->spec.a)},
     };
-    if (is_root()) write_sample(opt->output, net, params);
+    on_root([&] { write_sample(opt->output, net, params); });
     say("wrote {}: {} atoms, {} bonds, box {:.6g} x {:.6g}\n", opt->output, net.atom_count(), net.bond_count(),
         net.box.length.x, net.box.length.y);
   });

@@ -53,9 +53,9 @@ void add_resistance(CLI::App& app) {
                      ->check(CLI::ExistingFile);
   cmd->add_option("--cut-length", opt->cut_length, "cut the bonds crossing the midline with midpoint x < L")
       ->excludes(broken)
-      ->check(CLI::NonNegativeNumber);
+      ->check(non_negative);
   cmd->add_option("--spacing", opt->spacing, "grid spacing h (default: half the mean bond length)")
-      ->check(CLI::PositiveNumber);
+      ->check(positive);
   cmd->add_option("--rule", opt->rule,
                   "crack segment of a broken bond: dual edge (ring centroids), perpendicular bisector, the bond")
       ->capture_default_str()
@@ -83,7 +83,7 @@ void add_resistance(CLI::App& app) {
 
     petsc_initialize();
     if (!opt->petsc_options.empty() && PetscOptionsInsertString(nullptr, opt->petsc_options.c_str()) != 0)
-      throw InputError(fmt::format("--petsc-options '{}': PETSc cannot parse it", opt->petsc_options));
+      throw InputError(fmt::format("--petsc-options '{}': PETSc cannot parse it: {}", opt->petsc_options, petsc_error_message()));
     ResistanceSolver solver(MPI_COMM_WORLD, grid);
     const double start = MPI_Wtime();
     const ResistanceResult r = solver.solve(cracks);

@@ -33,14 +33,14 @@ void add_summary(CLI::App& app) {
   add_input_file(cmd, opt->input, "run file of crnfrac fracture");
   cmd->add_flag("--json", opt->json, "print a JSON record on stdout");
   cmd->add_option("--transient", opt->crack.transient_length, "tip advance left out at the start of the fit (< 0: W)")
-      ->capture_default_str();
-  cmd->add_option("--end-margin", opt->crack.end_margin, "end zone left out of the fit (< 0: W/4)")->capture_default_str();
+      ->capture_default_str()->check(finite);
+  cmd->add_option("--end-margin", opt->crack.end_margin, "end zone left out of the fit (< 0: W/4)")->capture_default_str()->check(finite);
   cmd->add_option("--smoothing-time", opt->crack.smoothing_time, "dL/dt regression window (< 0: time to advance 5 a at v)")
-      ->capture_default_str();
+      ->capture_default_str()->check(finite);
   cmd->add_option("--arrest-fraction", opt->crack.arrest_fraction,
                   "arrested: short of the end and no tip advance in this last fraction of the run")
       ->capture_default_str()
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(number_in(0.0, 1.0, "in [0, 1]"));
   cmd->callback([opt] {
     const RunRecord run = read_run_record(opt->input);
     const Parameters& p = run.parameters;
