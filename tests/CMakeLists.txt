@@ -47,6 +47,8 @@ foreach(script ${cli_tests})
   # 77: the script cannot run here (e.g. the full-disk cases need root to mount a tmpfs) and says why
   set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli SKIP_RETURN_CODE 77)
 endforeach()
+# slurm.sh starts a one-node Slurm and uses its CPUs; it skips (77) where the daemons cannot start.
+set_tests_properties(cli_slurm PROPERTIES LABELS "cli;slurm" SKIP_RETURN_CODE 77 PROCESSORS 2)
 
 # The readers' fuzz harness: seeded random mutations of a valid sample, run file, fracture deck,
 # generate deck and LAMMPS data file, 500 of each (tests/fuzz/fuzz_readers.cpp).
