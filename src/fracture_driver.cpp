@@ -5,7 +5,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <memory>
+#include <sstream>
 
 #include "crnfrac/balance.hpp"
 #include "crnfrac/error.hpp"
@@ -132,12 +134,35 @@ LoadedStrip load_strip(const FractureConfig& config, const Network& net, const R
   return strip;
 }
 
+// "eta 2 (checkpoint) vs 1.5 (now), ..." for two fingerprints of "key=value" words.
+std::string fingerprint_differences(const std::string& then, const std::string& now) {
+  auto words = [](const std::string& text) {
+    std::map<std::string, std::string> out;
+    std::istringstream in(text);
+    for (std::string word; in >> word;) {
+      const auto eq = word.find('=');
+      out[word.substr(0, eq)] = eq == std::string::npos ? "" : word.substr(eq + 1);
+    }
+    return out;
+  };
+  const auto a = words(then), b = words(now);
+  std::string list;
+  for (const auto& [key, value] : b) {
+    const auto old = a.find(key);
+    const std::string was = old == a.end() ? "unset" : old->second;
+    if (was == value) continue;
+    list += fmt::format("{}{} {} (checkpoint) vs {} (now){}", list.empty() ? "" : ", ", key, was, value,
+                        key == "sample_content" ? ": the sample is not the one the run started from" : "");
+  }
+  return list.empty() ? "a checkpoint of an older crnfrac" : list;
+}
+
 // The newer checkpoint of `output`, refused unless it is of this run's physics and sample.
 Checkpoint matching_checkpoint(const std::string& output, const std::string& fingerprint, const Network& net) {
   Checkpoint resume = read_latest_checkpoint(output);
   if (resume.fingerprint != fingerprint)
-    throw InputError(fmt::format("{}: --restart with different physics than the checkpointed run:\n  checkpoint: {}\n  now:        {}",
-                                 output, resume.fingerprint, fingerprint));
+    throw InputError(fmt::format("{}: --restart with different physics than the checkpointed run: {}", output,
+                                 fingerprint_differences(resume.fingerprint, fingerprint)));
   if (resume.reference.size() != net.atom_count() || resume.state.broken.size() != net.bond_count())
     throw InputError(output + ": the checkpoint does not match the sample's size");
   return resume;
@@ -409,13 +434,16 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   const int ranks = mpi_size(comm);
   RunScales scales = derive_scales(config, sample.network, moduli, comm);
   const Network net = config.periodic_x ? sample.network : open_ends(sample.network);
-  const std::string fingerprint = physics_fingerprint(config, scales.delta);
+  const std::string fingerprint = physics_fingerprint(config, scales.delta, sample.network);
   LoadedStrip strip = load_strip(config, net, scales);
   scales.c_R_strained = strained_rayleigh_speed(torus, config.model, scales.strain_yy, comm);
 
   Checkpoint resume;
   if (restart) {
     resume = matching_checkpoint(output, fingerprint, net);
+    if (config.steps < resume.state.step)
+      throw InputError(fmt::format("{}: --restart with steps = {}, but the checkpoint is at step {}: give steps >= {}",
+                                   output, config.steps, resume.state.step, resume.state.step));
     strip.start.position = resume.reference;
   } else if (config.relax) {
     relax_start(config, strip, comm);

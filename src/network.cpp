@@ -93,4 +93,19 @@ void validate(const Network& net, const std::string& source, int max_degree) {
   }
 }
 
+std::uint64_t content_hash(const Network& net) {
+  std::uint64_t hash = 0xcbf29ce484222325ULL;
+  auto mix = [&hash](const void* data, std::size_t bytes) {
+    for (std::size_t k = 0; k < bytes; ++k) hash = (hash ^ static_cast<const unsigned char*>(data)[k]) * 0x100000001b3ULL;
+  };
+  mix(net.position.data(), net.position.size() * sizeof(Vec2));
+  mix(&net.box.length, sizeof net.box.length);
+  mix(&net.box.tilt, sizeof net.box.tilt);
+  const unsigned char periodic[2] = {net.box.periodic[0], net.box.periodic[1]};
+  mix(periodic, 2);
+  mix(net.bonds.data(), net.bonds.size() * sizeof(Bond));
+  mix(net.grip.data(), net.grip.size() * sizeof(Grip));
+  return hash;
+}
+
 }  // namespace crnfrac

@@ -53,9 +53,9 @@ FractureConfig read_fracture_config(const std::string& deck_path, const std::vec
 // InputError naming the first key whose value is out of range (or a missing sample, or not
 // exactly one of delta and delta_ratio).
 void validate(const FractureConfig& c);
-// The physics of a run at total grip displacement `delta`, which a restart must share (not the
-// step limit or output intervals).
-std::string physics_fingerprint(const FractureConfig& c, double delta);
+// The physics of a run at total grip displacement `delta` on `sample` (by content: a sample
+// edited in place is another run), which a restart must share (not the step limit or intervals).
+std::string physics_fingerprint(const FractureConfig& c, double delta, const Network& sample);
 Parameters to_parameters(const FractureConfig& c);
 
 struct FractureResult {

@@ -74,4 +74,8 @@ std::vector<Angle> derive_angles(const Network& net);
 // or repeats, an atom has more than `max_degree` bonds, or the box is not positive.
 void validate(const Network& net, const std::string& source, int max_degree = 3);
 
+// A 64-bit hash (FNV-1a) of everything a run depends on: positions, box, bonds and grips. Two
+// files with the same content hash alike whatever their names.
+std::uint64_t content_hash(const Network& net);
+
 }  // namespace crnfrac

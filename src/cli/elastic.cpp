@@ -47,8 +47,8 @@ void add_elastic(CLI::App& app) {
   add_model_options(cmd, opt->model);
   cmd->add_option("--strain", opt->strain, "amplitude of the +- strains (central differences)")->capture_default_str()->check(positive);
   auto* xx = cmd->add_option("--strain-xx", opt->strain_xx,
-                             "with --strain-yy: pre-strain F0 = diag(1 + exx, 1 + eyy) of the torus as stored, for "
-                             "the incremental moduli and the strained Rayleigh speed along x")->check(finite);
+                             "pre-strain F0 = diag(1 + exx, 1 + eyy) of the torus as stored (either alone: the other "
+                             "is 0), for the incremental moduli and the strained Rayleigh speed along x")->check(finite);
   auto* yy = cmd->add_option("--strain-yy", opt->strain_yy, "pre-strain along y (a fracture strip at Delta: Delta/W)")->check(finite);
   cmd->add_flag("--json", opt->json, "print a JSON record");
   cmd->callback([opt, xx, yy] {

@@ -59,6 +59,8 @@ data_file "" "$atoms5" "" | sed 's/^5 atoms/6 atoms/' >wrong_count.data
 data_file "" "${atoms5/2 1 1 2 1 0/2 1 1 2.x 1 0}" "" >malformed.data
 data_file "" "$atoms5" "" | sed '/Atoms/,$d' >no_atoms.data
 data_file $'1.5 0 0 xy xz yz\n' "$atoms5" "" >tilted.data
+data_file "" "$atoms5" $'1 1 1 2\n2 1 3 3' >self_bond.data
+data_file "" "$atoms5" $'1 1 1 2\n2 1 2 1' >double_bond.data
 
 # Missing and unreadable files.
 expect_bad "missing sample" missing.h5 - -- energy missing.h5
@@ -85,6 +87,9 @@ expect_bad "atom count mismatch" "wrong_count.data:9: the header says 6 atoms" o
 expect_bad "malformed number" "malformed.data:12: malformed number '2.x'" out.h5 -- import malformed.data -o out.h5
 expect_bad "no Atoms section" "no_atoms.data: no Atoms section" out.h5 -- import no_atoms.data -o out.h5
 expect_bad "triclinic box" "tilted.data:5: triclinic" out.h5 -- import tilted.data -o out.h5
+expect_bad "self bond" "self_bond.data:20: bond 2 joins atom 3 to itself" out.h5 -- import self_bond.data -o out.h5
+expect_bad "duplicate bond" "double_bond.data:20: bond 2 joins atoms 2 and 1 again (as on line 19)" out.h5 -- \
+  import double_bond.data -o out.h5
 
 # Outputs that cannot be written.
 "$CRNFRAC" export good.h5 -o good.data >/dev/null
@@ -97,6 +102,9 @@ expect_bad "negative length" "--length: must be > 0, got -3" out.h5 -- lattice -
 expect_bad "unknown option" "--bogus" - -- energy good.h5 --bogus
 expect_bad "unknown subcommand" frobnicate - -- frobnicate
 expect_bad "export without -o" "--output" - -- export good.h5
+"$CRNFRAC" lattice --width 42 --length 64 -o strip.h5 >/dev/null
+expect_bad "unknown PETSc solver type" "PETSc options -res_*: rejected: Unable to find requested KSP type nosuchsolver" - -- \
+  resistance strip.h5 --cut-length 20 --petsc-options "-res_ksp_type nosuchsolver"
 expect_bad "bench strip beyond the strips" "bench --strip 2/2: the strip must be R/P with 0 <= R < P" - -- \
   bench --width 8 --length 16 --strip 2/2
 

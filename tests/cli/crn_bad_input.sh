@@ -17,6 +17,8 @@ expect_input_error() {  # description, then the generate arguments
 }
 
 expect_input_error "odd width on a torus" --width 42 --length 40
+grep -q "width = 42: must be a multiple of 4" stderr.txt && ! grep -q "periodic-y" stderr.txt ||
+  fail "width 42 without --periodic-y: the message should not blame --periodic-y: $(cat stderr.txt)"
 expect_input_error "width not a multiple of 4" --width 30 --length 40
 expect_input_error "torus smaller than the relaxation region" --width 8 --length 6
 expect_input_error "3-rings" --width 40 --length 32 --min-ring 3
@@ -40,6 +42,17 @@ expect_input_error "TOML syntax error" syntax.toml
 expect_input_error "resume without a checkpoint" "$CRNFRAC_SOURCE_DIR/input/crn_small.toml" --resume
 
 "$CRNFRAC" rings missing.h5 >/dev/null 2>&1; [ $? -eq 2 ] || fail "rings on a missing file"
+
+# Progress: never past the last stage, and the phases after the Monte Carlo are announced.
+"$CRNFRAC" generate "$CRNFRAC_SOURCE_DIR/input/crn_small.toml" --width 24 --length 16 --progress-seconds 0.001 \
+  -o progress.h5 2>progress.txt >/dev/null || fail "generate with progress: $(tail -1 progress.txt)"
+/usr/bin/python3 - <<'PY' || fail "progress lines: $(grep stage progress.txt | tail -2)"
+import re
+text = open("progress.txt").read()
+stages = [tuple(map(int, m)) for m in re.findall(r"stage (\d+)/(\d+)", text)]
+assert stages and all(k <= n for k, n in stages), stages[-3:]
+assert "measuring the elastic constants" in text and "relaxing the network and its box" in text
+PY
 
 # The small deck end to end: a gripped strip, then rings reads it.
 "$CRNFRAC" generate "$CRNFRAC_SOURCE_DIR/input/crn_small.toml" --no-elastic -q -o small.h5 2>gen.txt || fail "small deck: $(cat gen.txt)"

@@ -68,6 +68,8 @@ expect_bad "resistance --cut-length nan" "--cut-length: must be a finite number 
   "$CRNFRAC" resistance strip.h5 --cut-length nan
 expect_bad "elastic --strain-xx inf" "--strain-xx: must be a finite number, got 'inf'" - -- \
   "$CRNFRAC" elastic torus.h5 --strain-xx inf
+strained=$("$CRNFRAC" elastic torus.h5 --strain-xx 0.01 --json | "$py" -c 'import json, sys; s = json.load(sys.stdin)["strained"]; print(s["strain_xx"], s["strain_yy"])')
+check "elastic --strain-xx alone is used, strain_yy 0 (got $strained)" test "$strained" == "0.01 0.0"
 expect_bad "generate --width 2^32+24" "--width" out.h5 -- "$CRNFRAC" generate --width 4294967320 -q -o out.h5
 
 # Deck keys.

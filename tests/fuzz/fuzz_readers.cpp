@@ -24,6 +24,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "crnfrac/crn.hpp"
@@ -300,8 +301,12 @@ int main(int argc, char** argv) {
       alarm(10);
       try {
         reader.read(path);
-      } catch (const crnfrac::InputError&) {
+      } catch (const crnfrac::InputError& e) {
         ++refused;
+        if (std::string_view(e.what()).find('\n') != std::string_view::npos) {
+          std::fprintf(stderr, "FAIL: %s, case %d: the error is not one line: %s\n", reader.name, c, e.what());
+          ++failures;
+        }
       } catch (const std::exception& e) {
         std::fprintf(stderr, "FAIL: %s, case %d: %s is not an InputError: %s\n", reader.name, c,
                      typeid(e).name(), e.what());
