@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "crnfrac/integrator.hpp"
+#include "crnfrac/strip.hpp"
 #include "crnfrac/relax.hpp"
 
 namespace crnfrac {

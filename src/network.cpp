@@ -60,9 +60,19 @@ std::vector<Angle> derive_angles(const Network& net) {
 }
 
 void validate(const Network& net, const std::string& source, int max_degree) {
-  if (!(net.box.length.x > 0.0) || !(net.box.length.y > 0.0))
-    throw InputError(fmt::format("{}: box lengths must be positive, got {} x {}", source,
+  if (!(net.box.length.x > 0.0) || !(net.box.length.y > 0.0) || !std::isfinite(net.box.length.x) ||
+      !std::isfinite(net.box.length.y))
+    throw InputError(fmt::format("{}: box lengths must be finite and positive, got {} x {}", source,
                                  net.box.length.x, net.box.length.y));
+  // Atoms belong in the box (a free axis may bulge a little past it): a NaN or a far-away atom
+  // would only fail later, and misleadingly, in the partition or the physics.
+  for (std::size_t i = 0; i < net.atom_count(); ++i) {
+    const Vec2 p = net.position[i];
+    if (!(p.x >= -net.box.length.x && p.x <= 2 * net.box.length.x && p.y >= -net.box.length.y &&
+          p.y <= 2 * net.box.length.y))
+      throw InputError(fmt::format("{}: atom {} at ({}, {}) lies outside the box {} x {} (or is not a number)", source,
+                                   i, p.x, p.y, net.box.length.x, net.box.length.y));
+  }
   if (!net.grip.empty() && net.grip.size() != net.atom_count())
     throw InputError(fmt::format("{}: {} grip labels for {} atoms", source, net.grip.size(),
                                  net.atom_count()));
@@ -81,6 +91,21 @@ void validate(const Network& net, const std::string& source, int max_degree) {
       throw InputError(fmt::format("{}: atom {} has more than {} bonds (at bond {})", source,
                                    degree[i] > max_degree ? i : j, max_degree, b));
   }
+}
+
+std::uint64_t content_hash(const Network& net) {
+  std::uint64_t hash = 0xcbf29ce484222325ULL;
+  auto mix = [&hash](const void* data, std::size_t bytes) {
+    for (std::size_t k = 0; k < bytes; ++k) hash = (hash ^ static_cast<const unsigned char*>(data)[k]) * 0x100000001b3ULL;
+  };
+  mix(net.position.data(), net.position.size() * sizeof(Vec2));
+  mix(&net.box.length, sizeof net.box.length);
+  mix(&net.box.tilt, sizeof net.box.tilt);
+  const unsigned char periodic[2] = {net.box.periodic[0], net.box.periodic[1]};
+  mix(periodic, 2);
+  mix(net.bonds.data(), net.bonds.size() * sizeof(Bond));
+  mix(net.grip.data(), net.grip.size() * sizeof(Grip));
+  return hash;
 }
 
 }  // namespace crnfrac

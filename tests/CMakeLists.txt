@@ -44,8 +44,17 @@ foreach(script ${cli_tests})
   set(work ${CMAKE_CURRENT_BINARY_DIR}/work/cli_${name})
   file(MAKE_DIRECTORY ${work})
   add_test(NAME cli_${name} COMMAND bash ${script} WORKING_DIRECTORY ${work})
-  # exit 77: skipped (a tool the test needs is missing), reported by ctest as such
+  # exit 77: skipped (a tool the test needs is missing, or mounting a tmpfs needs root), and the script says why
   set_tests_properties(cli_${name} PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS cli SKIP_RETURN_CODE 77)
 endforeach()
 # slurm.sh starts a one-node Slurm and uses its CPUs; it skips (77) where the daemons cannot start.
 set_tests_properties(cli_slurm PROPERTIES LABELS "cli;slurm" SKIP_RETURN_CODE 77 PROCESSORS 2)
+
+# The readers' fuzz harness: seeded random mutations of a valid sample, run file, fracture deck,
+# generate deck and LAMMPS data file, 500 of each (tests/fuzz/fuzz_readers.cpp).
+add_executable(fuzz_readers fuzz/fuzz_readers.cpp)
+target_link_libraries(fuzz_readers PRIVATE crnfrac_core)
+file(MAKE_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/work/fuzz_readers)
+add_test(NAME fuzz_readers COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz.sh $<TARGET_FILE:fuzz_readers>
+         WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/work/fuzz_readers)
+set_tests_properties(fuzz_readers PROPERTIES ENVIRONMENT "${CRNFRAC_TEST_ENV}" LABELS fuzz TIMEOUT 300)

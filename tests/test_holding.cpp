@@ -6,7 +6,7 @@
 #include <cmath>
 
 #include "crnfrac/holding.hpp"
-#include "crnfrac/integrator.hpp"
+#include "crnfrac/strip.hpp"
 #include "crnfrac/lattice.hpp"
 
 using namespace crnfrac;

@@ -83,6 +83,7 @@ private:
   void write_values(const std::string& group, const std::vector<std::int32_t>& rows, const std::vector<double>& values,
                     hsize_t cols);
   void write_fields(const Dynamics& dynamics, const std::vector<std::int32_t>& rows);
+  std::uintmax_t frame_bytes() const;  // one frame on disk: positions, broken flags, fields, step and time
   std::string path_;
   MPI_Comm comm_;
   hid_t file_ = H5I_INVALID_HID;

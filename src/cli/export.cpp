@@ -96,6 +96,7 @@ void add_export(CLI::App& app) {
                     ->check(CLI::NonNegativeNumber);
   cmd->add_flag("--all", opt->all, "run file: every frame into one dump")->excludes(frame);
   cmd->callback([opt] {
+    check_outputs({opt->output}, {opt->input});
     const bool run = is_run_file(opt->input);
     const bool dump = opt->frame >= 0 || opt->all || !ends_with(opt->output, ".data");
     if (!run && (opt->frame >= 0 || opt->all))
@@ -111,7 +112,7 @@ void add_export(CLI::App& app) {
     } else {
       net = read_sample(opt->input).network;
     }
-    if (is_root()) write_lammps_data(opt->output, net, opt->mass);
+    on_root([&] { write_lammps_data(opt->output, net, opt->mass); });
     say("wrote {}: {} atoms, {} bonds\n", opt->output, net.atom_count(), net.bond_count());
   });
 }
