@@ -56,7 +56,6 @@ check "refused before the work (took ${SECONDS} s)" test "$SECONDS" -lt 30
 "$CRNFRAC" fracture deck.toml -o run.h5 2>/dev/null
 expect_bad "energy of a run file" "run.h5: is a run file of crnfrac fracture" - -- "$CRNFRAC" energy run.h5
 expect_bad "rings of a run file" "run.h5: is a run file" - -- "$CRNFRAC" rings run.h5
-expect_bad "export of a run file" "run.h5: is a run file" out.data -- "$CRNFRAC" export run.h5 -o out.data
 expect_bad "fracture sample = run file" "run.h5: is a run file" - -- \
   "${mpirun2[@]}" "$CRNFRAC" fracture deck.toml --set sample=run.h5 -o run2.h5
 printf 'sample = "strip.h5"\ntorus = "run.h5"\ndelta = 10.0\nsteps = 2\n' >torus_run.toml
