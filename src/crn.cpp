@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 
+#include "crnfrac/cpu_time.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/lattice.hpp"
 #include "crnfrac/relax.hpp"
@@ -384,9 +385,9 @@ SwitchNetwork read_checkpoint(const std::string& path, const std::string& print,
 // Wall and CPU time since the start of this session (CPU too: the machine may be shared).
 struct Clocks {
   std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
-  std::clock_t cpu_start = std::clock();
+  double cpu_start = process_cpu_seconds();
   double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); }
-  double cpu_seconds() const { return static_cast<double>(std::clock() - cpu_start) / CLOCKS_PER_SEC; }
+  double cpu_seconds() const { return process_cpu_seconds() - cpu_start; }
 };
 
 // The Monte Carlo part of one generation: the network, its mover, the plan and the counters.
@@ -446,9 +447,9 @@ void Generation::report() {
 void Generation::relax_if_due() {
   const auto every = std::max<std::int64_t>(1, std::llround(options.global_relax_every * static_cast<double>(atoms())));
   if (++k.since_global < every) return;
-  const std::clock_t before = std::clock();
+  const double before = process_cpu_seconds();
   energy = mc.relax_globally();
-  global_cpu += static_cast<double>(std::clock() - before) / CLOCKS_PER_SEC;
+  global_cpu += process_cpu_seconds() - before;
   k.since_global = 0;
   ++k.global_relaxations;
 }

@@ -12,6 +12,7 @@
 #include "cli/common.hpp"
 #include "crnfrac/balance.hpp"
 #include "crnfrac/error.hpp"
+#include "crnfrac/cpu_time.hpp"
 #include "crnfrac/halo.hpp"
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/lattice.hpp"
@@ -20,12 +21,6 @@
 
 namespace crnfrac::cli {
 namespace {
-
-double cpu_seconds() {
-  timespec t{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
-  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
-}
 
 // One strip's force kernel with the state it evaluates (the kernel refers to its domain, which
 // therefore stays in place).
@@ -138,12 +133,12 @@ void add_bench(CLI::App& app) {
     for (int s = 0; s < 20; ++s) dyn->step();  // warm up caches and the network
     const double force0 = dyn->force_seconds(), halo0 = dyn->halo_seconds();
     MPI_Barrier(MPI_COMM_WORLD);
-    const double t0 = MPI_Wtime(), cpu0 = cpu_seconds();
+    const double t0 = MPI_Wtime(), cpu0 = process_cpu_seconds();
     for (std::int64_t s = 0; s < opt->steps; ++s) {
       dyn->step();
       balancer.after_step(dyn);
     }
-    const double cpu = cpu_seconds() - cpu0;  // this rank's CPU time: on a shared machine, wall time is not ours
+    const double cpu = process_cpu_seconds() - cpu0;  // this rank's CPU time: on a shared machine, wall time is not ours
     MPI_Barrier(MPI_COMM_WORLD);
     const double seconds = MPI_Wtime() - t0;
     double cpu_max = 0.0;
