@@ -140,16 +140,7 @@ print(f"ok   LAMMPS read_dump: frame 3 (positions, velocities) and frame 6 of --
 PY
 then :; else fail "LAMMPS read_dump"; fi
 
-expect_bad() {  # NAME NEEDLE -- ARGS
-  local name=$1 needle=$2 status=0
-  shift 3
-  "$CRNFRAC" "$@" >stdout.txt 2>stderr.txt || status=$?
-  if [[ $status == 2 && $(wc -l <stderr.txt) == 1 ]] && grep -qF -- "$needle" stderr.txt; then
-    echo "ok   $name: $(cat stderr.txt)"
-  else
-    echo "FAIL $name: exit $status"; sed 's/^/    stderr: /' stderr.txt; failures=$((failures + 1))
-  fi
-}
+source "$(dirname "$0")/../cli_support.bash"  # expect_bad
 expect_bad "unknown field" 'frame_fields: unknown field '"'"'pressure'"'"' (allowed: an array of "velocity", "stress", "kinetic_energy")' -- \
   fracture "${common[@]}" --set 'frame_fields=["velocity","pressure"]' -o bad.h5
 expect_bad "fields not an array" "frame_fields: must be an array" -- fracture "${common[@]}" --set frame_fields=velocity -o bad.h5

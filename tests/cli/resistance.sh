@@ -32,16 +32,7 @@ print("ok   resistance: R0, dual vs literal, open circuit, 2 ranks, bond list")
 PY
 
 failures=0
-expect_bad() {  # NAME NEEDLE -- ARGS
-  local name=$1 needle=$2 status=0
-  shift 3
-  "$CRNFRAC" "$@" >stdout.txt 2>stderr.txt || status=$?
-  if [[ $status == 2 && $(wc -l <stderr.txt) == 1 ]] && grep -qF -- "$needle" stderr.txt; then
-    echo "ok   $name: $(cat stderr.txt)"
-  else
-    echo "FAIL $name: exit $status"; sed 's/^/    stderr: /' stderr.txt; failures=$((failures + 1))
-  fi
-}
+source "$(dirname "$0")/../cli_support.bash"  # expect_bad
 printf '3\nseven\n' >bad.txt
 printf '99999999\n' >range.txt
 expect_bad "bond list syntax" "bad.txt:2" -- resistance strip.h5 --broken bad.txt
