@@ -42,6 +42,12 @@ find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json REQUIRED)
 
+# What a speed figure needs beside it: the compiler and the flags this build compiled with.
+get_directory_property(CRNFRAC_COMPILE_OPTIONS COMPILE_OPTIONS)
+string(TOUPPER "${CMAKE_BUILD_TYPE}" CRNFRAC_BUILD_TYPE_UPPER)
+list(JOIN CRNFRAC_COMPILE_OPTIONS " " CRNFRAC_COMPILE_OPTIONS_TEXT)
+string(STRIP "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${CRNFRAC_BUILD_TYPE_UPPER}} ${CRNFRAC_COMPILE_OPTIONS_TEXT}" CRNFRAC_CXX_FLAGS)
+set(CRNFRAC_COMPILER "${CMAKE_CXX_COMPILER_ID} ${CMAKE_CXX_COMPILER_VERSION}")
 configure_file(include/crnfrac/version.hpp.in ${PROJECT_BINARY_DIR}/include/crnfrac/version.hpp @ONLY)
 
 # The physics library: every module except the command-line front end.

@@ -1,5 +1,7 @@
 #include "crnfrac/integrator.hpp"
 
+#include "crnfrac/exact_sum.hpp"
+
 #include <fmt/format.h>
 
 #include <algorithm>
@@ -9,6 +11,7 @@
 #include <stdexcept>
 
 #include "crnfrac/error.hpp"
+#include "crnfrac/exact_sum.hpp"
 #include "crnfrac/parallel.hpp"
 
 namespace crnfrac {
@@ -113,37 +116,41 @@ void Dynamics::step() {
 
 Observables Dynamics::observe() {
   if (!forces_fresh_) {  // (forces are fresh only if this step was observed already)
-    dissipation_before_refresh_ = kernel_.dissipation_sum();
+    const auto work = kernel_.dashpot_work();
+    work_before_refresh_.assign(work.begin(), work.end());
     refresh_forces();  // also books breaks of the current positions
   }
   Observables o;
   o.step = step_;
   o.time = time();
   const double m = params_.kernel.model.mass;
-  double local[8] = {0, 0, 0, 0, 0, 0, 0, 0};
+  // Exact sums: the totals over the ranks are the same for every partition and rank count.
+  enum { kKinetic, kPotential, kWorkBefore, kWorkNow, kRemoved, kMomentumX, kMomentumY, kBroken, kSums };
+  std::array<ExactSum, kSums> sum;
   for (std::int32_t i = 0; i < domain_.owned; ++i) {
     // velocity at the full step (v_{n-1/2} + dt/2 a_n): energy error O(dt^2) at eta = 0
     const double ux = state_.vx[i] + 0.5 * dt_over_m_[i] * fx_[i];
     const double uy = state_.vy[i] + 0.5 * dt_over_m_[i] * fy_[i];
-    local[0] += 0.5 * m * (ux * ux + uy * uy);
-    local[5] += m * ux;
-    local[6] += m * uy;
+    sum[kKinetic] += 0.5 * m * (ux * ux + uy * uy);
+    sum[kMomentumX] += m * ux;
+    sum[kMomentumY] += m * uy;
   }
   const LocalEnergy e = kernel_.energy(state_);
-  local[1] = e.bond + e.angle;
+  sum[kPotential] = e.bond;
+  sum[kPotential] += e.angle;
+  sum[kWorkBefore] = exact_sum(std::span(work_before_refresh_).first(static_cast<std::size_t>(domain_.owned)));
+  sum[kWorkNow] = kernel_.dissipation_sum();
+  sum[kRemoved] = kernel_.removed_at_breaks();
+  sum[kBroken] += static_cast<double>(kernel_.broken_counted());
+  ExactSum::allreduce(sum, comm_);
+  o.kinetic = sum[kKinetic].value();
+  o.potential = sum[kPotential].value();
   // the dashpot work up to t_n: the power at t_n counts half (it acts over [t_n, t_n+1])
-  local[2] = 0.5 * (dissipation_before_refresh_ + kernel_.dissipation_sum()) * params_.dt;
-  local[3] = kernel_.removed_at_breaks();
-  local[4] = static_cast<double>(kernel_.broken_counted());
-  double global[8];
-  MPI_Allreduce(local, global, 7, MPI_DOUBLE, MPI_SUM, comm_);
-  o.kinetic = global[0];
-  o.potential = global[1];
-  o.dissipated = global[2];
-  o.removed_at_breaks = global[3];
-  o.broken_bonds = std::llround(global[4]);
-  o.momentum_x = global[5];
-  o.momentum_y = global[6];
+  o.dissipated = 0.5 * (sum[kWorkBefore].value() + sum[kWorkNow].value()) * params_.dt;
+  o.removed_at_breaks = sum[kRemoved].value();
+  o.broken_bonds = std::llround(sum[kBroken].value());
+  o.momentum_x = sum[kMomentumX].value();
+  o.momentum_y = sum[kMomentumY].value();
   double tip = 0.0;  // (tip_origin may be negative: then an empty crack reads 0 too)
   for (std::size_t b = 0; b < bond_mid_x_.size(); ++b)
     if (kernel_.counted_bond(b) && kernel_.broken(b)) tip = std::max(tip, bond_mid_x_[b]);
@@ -172,23 +179,38 @@ void Dynamics::counted_broken(std::vector<std::int32_t>& index, std::vector<std:
     }
 }
 
+std::vector<Vec2> Dynamics::gather_per_atom(std::span<const double> a, std::span<const double> b,
+                                            std::span<const std::int32_t> all_index) const {
+  std::vector<double> mine(2 * owned_by_index_.size());
+  for (std::size_t k = 0; k < owned_by_index_.size(); ++k) {  // in the order of owned_positions
+    mine[2 * k] = a[owned_by_index_[k]];
+    mine[2 * k + 1] = b[owned_by_index_[k]];
+  }
+  const auto all = all_gather(mine, MPI_DOUBLE, comm_);
+  std::vector<Vec2> out(global_atoms_);
+  for (std::size_t k = 0; k < all_index.size(); ++k) out[all_index[k]] = {all[2 * k], all[2 * k + 1]};
+  return out;
+}
+
 GlobalState Dynamics::gather_state() const {
   GlobalState g;
   std::vector<std::int32_t> idx;
-  std::vector<double> xy, v(2 * static_cast<std::size_t>(domain_.owned));
+  std::vector<double> xy;
   owned_positions(idx, xy);
-  for (std::size_t k = 0; k < owned_by_index_.size(); ++k) {  // in the order of owned_positions
-    v[2 * k] = state_.vx[owned_by_index_[k]];
-    v[2 * k + 1] = state_.vy[owned_by_index_[k]];
-  }
   const auto all_idx = all_gather(idx, MPI_INT32_T, comm_);
   const auto all_xy = all_gather(xy, MPI_DOUBLE, comm_);
-  const auto all_v = all_gather(v, MPI_DOUBLE, comm_);
   g.position.resize(global_atoms_);
-  g.velocity.resize(global_atoms_);
-  for (std::size_t k = 0; k < all_idx.size(); ++k) {
-    g.position[all_idx[k]] = {all_xy[2 * k], all_xy[2 * k + 1]};
-    g.velocity[all_idx[k]] = {all_v[2 * k], all_v[2 * k + 1]};
+  for (std::size_t k = 0; k < all_idx.size(); ++k) g.position[all_idx[k]] = {all_xy[2 * k], all_xy[2 * k + 1]};
+  g.velocity = gather_per_atom(state_.vx, state_.vy, all_idx);
+  // The dashpot work up to this step: if observe() already evaluated this step's forces, their
+  // power belongs to the next step (a restart evaluates them again).
+  const auto work = forces_fresh_ ? std::span<const double>(work_before_refresh_) : kernel_.dashpot_work();
+  const auto accumulators = gather_per_atom(work, kernel_.removed_energy(), all_idx);
+  g.dashpot_work.resize(global_atoms_);
+  g.removed_energy.resize(global_atoms_);
+  for (std::size_t i = 0; i < global_atoms_; ++i) {
+    g.dashpot_work[i] = accumulators[i].x;
+    g.removed_energy[i] = accumulators[i].y;
   }
   std::vector<std::int32_t> bidx;
   std::vector<std::int8_t> flag;
@@ -206,13 +228,6 @@ GlobalState Dynamics::gather_state() const {
     g.break_step[all_bidx[k]] = all_steps[k];
   }
   g.step = step_;
-  // The dashpot work up to this step: if observe() already evaluated this step's forces, their
-  // power belongs to the next step (a restart evaluates them again).
-  double acc[2] = {forces_fresh_ ? dissipation_before_refresh_ : kernel_.dissipation_sum(), kernel_.removed_at_breaks()},
-         sum[2];
-  MPI_Allreduce(acc, sum, 2, MPI_DOUBLE, MPI_SUM, comm_);
-  g.dissipated_per_dt = sum[0];
-  g.removed = sum[1];
   return g;
 }
 
@@ -245,8 +260,12 @@ void Dynamics::restore(const GlobalState& g) {
     break_step_[b] = g.break_step[domain_.global_bond[b]];
   }
   kernel_.set_broken(broken);
-  const bool root = domain_.rank == 0;  // the summed accumulators continue on rank 0
-  kernel_.set_accumulators(root ? g.dissipated_per_dt : 0.0, root ? g.removed : 0.0);
+  std::vector<double> work(domain_.global_atom.size()), removed(work.size());
+  for (std::size_t k = 0; k < work.size(); ++k) {
+    work[k] = g.dashpot_work[domain_.global_atom[k]];
+    removed[k] = g.removed_energy[domain_.global_atom[k]];
+  }
+  kernel_.set_accumulators(work, removed);
   step_ = g.step;
   forces_fresh_ = false;
 }

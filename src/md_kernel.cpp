@@ -208,6 +208,7 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
   push_x_.assign(slots * nl + 1, 0.0);
   push_y_.assign(slots * nl + 1, 0.0);
   work_.assign(nl, 0.0);
+  removed_.assign(nl, 0.0);
 
   // Owned atom i takes from the neighbour n across its bond slot k the push of n's angles at
   // n's slot of that bond. Those angles all have i as an end, so the domain holds their bonds.
@@ -564,7 +565,7 @@ void BondKernel::record_breaks(const AtomState& s) {
           if (!present_[p * local_ + v]) continue;
           const auto f1 = broken_[slot_bond_[k * local_ + v]], f2 = broken_[slot_bond_[l * local_ + v]];
           if (f1 == 1 || f2 == 1 || (f1 == 0 && f2 == 0)) continue;
-          removed_ += angle_energy(s, k, l, v);
+          removed_[v] += angle_energy(s, k, l, v);
         }
   }
   for (auto b : last_breaks_) broken_[b] = 1;
@@ -600,16 +601,9 @@ std::int64_t BondKernel::broken_counted() const {
   return n;
 }
 
-double BondKernel::dissipation_sum() const {
-  double sum = dissipation_offset_;
-  for (std::size_t v = 0; v < static_cast<std::size_t>(domain_.owned); ++v) sum += work_[v];
-  return sum;
-}
-
-void BondKernel::set_accumulators(double dissipation_sum, double removed) {
-  std::fill(work_.begin(), work_.end(), 0.0);
-  dissipation_offset_ = dissipation_sum;
-  removed_ = removed;
+void BondKernel::set_accumulators(std::span<const double> dashpot_work, std::span<const double> removed) {
+  std::copy(dashpot_work.begin(), dashpot_work.end(), work_.begin());
+  std::copy(removed.begin(), removed.end(), removed_.begin());
 }
 
 double BondKernel::gathered_share() const {
@@ -624,7 +618,7 @@ std::size_t BondKernel::memory_bytes() const {
   std::size_t pieces = gather_pieces_.memory_bytes();
   for (const auto& p : neighbour_pieces_) pieces += p.memory_bytes();
   return pieces + bytes(neighbour_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
-         bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + bytes(broken_) + bytes(bond_counted_) +
+         bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + bytes(removed_) + bytes(broken_) + bytes(bond_counted_) +
          bytes(last_breaks_) + bytes(dead_chunks_);
 }
 

@@ -1,6 +1,6 @@
 // Rank-count independence of the fracture engine: a strained, seeded strip in which bonds break
-// gives bitwise the same positions, velocities and broken bonds distributed over all ranks of
-// MPI_COMM_WORLD as in a serial run on MPI_COMM_SELF; and the decomposition gives balanced strips.
+// gives bitwise the same positions, velocities, broken bonds and energies distributed over all
+// ranks of MPI_COMM_WORLD as in a serial run on MPI_COMM_SELF; and the decomposition gives balanced strips.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -25,7 +25,12 @@ Network strained_strip() {
   return net;
 }
 
-GlobalState run_strip(MPI_Comm comm, std::int64_t steps, const Network& net = strained_strip()) {
+struct StripRun {
+  Observables observed;  // at the last step
+  GlobalState state;
+};
+
+StripRun run_strip(MPI_Comm comm, std::int64_t steps, const Network& net = strained_strip()) {
   const auto angles = derive_angles(net);
   const auto partition = partition_strips(net, mpi_size(comm), comm);
   DynamicsParams p;
@@ -37,29 +42,53 @@ GlobalState run_strip(MPI_Comm comm, std::int64_t steps, const Network& net = st
   Dynamics dyn(net, angles, partition, p, frozen, {}, seed, comm);
   for (std::int64_t s = 0; s < steps; ++s) dyn.step();
   dyn.verify_break_consistency();
-  return dyn.gather_state();
+  const Observables observed = dyn.observe();
+  return {observed, dyn.gather_state()};
 }
 
 bool bitwise_equal(const std::vector<Vec2>& a, const std::vector<Vec2>& b) {
   return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec2)) == 0;
 }
 
+bool bitwise_equal(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+// The energies and momenta are exact sums over the atoms: bitwise the same on any partition.
+void expect_bitwise_equal(const Observables& a, const Observables& b) {
+  const auto fields = [](const Observables& o) {
+    return std::vector<double>{o.kinetic, o.potential, o.dissipated, o.removed_at_breaks, o.momentum_x, o.momentum_y, o.tip_x};
+  };
+  EXPECT_TRUE(bitwise_equal(fields(a), fields(b)))
+      << "kinetic " << a.kinetic - b.kinetic << " potential " << a.potential - b.potential << " dissipated "
+      << a.dissipated - b.dissipated << " removed " << a.removed_at_breaks - b.removed_at_breaks;
+  EXPECT_EQ(a.broken_bonds, b.broken_bonds);
+}
+
+void expect_bitwise_equal(const GlobalState& a, const GlobalState& b) {
+  EXPECT_TRUE(bitwise_equal(a.position, b.position));
+  EXPECT_TRUE(bitwise_equal(a.velocity, b.velocity));
+  EXPECT_TRUE(bitwise_equal(a.dashpot_work, b.dashpot_work));
+  EXPECT_TRUE(bitwise_equal(a.removed_energy, b.removed_energy));
+  EXPECT_EQ(a.broken, b.broken);
+  EXPECT_EQ(a.break_step, b.break_step);  // every bond broke in the same step
+}
+
 TEST(ParallelEngine, BitwiseIndependentOfRankCount) {
   const std::int64_t steps = 800;
-  const GlobalState distributed = run_strip(MPI_COMM_WORLD, steps);
+  const StripRun distributed = run_strip(MPI_COMM_WORLD, steps);
   int ok = 1;
   if (is_root()) {
-    const GlobalState serial = run_strip(MPI_COMM_SELF, steps);
+    const StripRun serial = run_strip(MPI_COMM_SELF, steps);
     std::int64_t broken = 0, seeded = 0;
-    for (auto b : serial.broken) broken += b;
+    for (auto b : serial.state.broken) broken += b;
     for (auto b : seed_crack(strained_strip(), 50.0)) seeded += b;
     std::printf("%d ranks: %lld bonds broken (%lld seeded) after %lld steps\n", mpi_size(),
                 static_cast<long long>(broken), static_cast<long long>(seeded), static_cast<long long>(steps));
     EXPECT_GT(broken, seeded + 5);
-    EXPECT_TRUE(bitwise_equal(serial.position, distributed.position));
-    EXPECT_TRUE(bitwise_equal(serial.velocity, distributed.velocity));
-    EXPECT_EQ(serial.broken, distributed.broken);
-    EXPECT_EQ(serial.break_step, distributed.break_step);  // every bond broke in the same step
+    EXPECT_GT(serial.observed.removed_at_breaks, 0.0);
+    expect_bitwise_equal(serial.state, distributed.state);
+    expect_bitwise_equal(serial.observed, distributed.observed);
     ok = !::testing::Test::HasFailure();
   }
   MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);
@@ -72,18 +101,19 @@ TEST(ParallelEngine, RenumberedAtomsGiveBitwiseTheSameTrajectory) {
   const std::int64_t steps = 800;
   Network renumbered = strained_strip();
   const auto label = testing::renumber_atoms(renumbered, 7);
-  const GlobalState relabelled = run_strip(MPI_COMM_WORLD, steps, renumbered);
+  const StripRun relabelled = run_strip(MPI_COMM_WORLD, steps, renumbered);
   int ok = 1;
   if (is_root()) {
-    const GlobalState serial = run_strip(MPI_COMM_SELF, steps);
-    std::vector<Vec2> position(serial.position.size()), velocity(serial.velocity.size());
+    const StripRun serial = run_strip(MPI_COMM_SELF, steps);
+    std::vector<Vec2> position(serial.state.position.size()), velocity(serial.state.velocity.size());
     for (std::size_t i = 0; i < position.size(); ++i) {
-      position[i] = relabelled.position[label[i]];
-      velocity[i] = relabelled.velocity[label[i]];
+      position[i] = relabelled.state.position[label[i]];
+      velocity[i] = relabelled.state.velocity[label[i]];
     }
-    EXPECT_TRUE(bitwise_equal(serial.position, position));
-    EXPECT_TRUE(bitwise_equal(serial.velocity, velocity));
-    EXPECT_EQ(serial.break_step, relabelled.break_step);  // the same bonds broke in the same steps
+    EXPECT_TRUE(bitwise_equal(serial.state.position, position));
+    EXPECT_TRUE(bitwise_equal(serial.state.velocity, velocity));
+    EXPECT_EQ(serial.state.break_step, relabelled.state.break_step);  // the same bonds broke in the same steps
+    expect_bitwise_equal(serial.observed, relabelled.observed);
     ok = !::testing::Test::HasFailure();
   }
   MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);
@@ -119,13 +149,13 @@ TEST(ParallelEngine, MovedCutsGiveBitwiseTheSameTrajectory) {
     dyn->step();
   }
   dyn->verify_break_consistency();
+  const Observables observed = dyn->observe();
   const GlobalState moved = dyn->gather_state();
   int ok = 1;
   if (is_root()) {
-    const GlobalState serial = run_strip(MPI_COMM_SELF, steps);
-    EXPECT_TRUE(bitwise_equal(serial.position, moved.position));
-    EXPECT_TRUE(bitwise_equal(serial.velocity, moved.velocity));
-    EXPECT_EQ(serial.break_step, moved.break_step);
+    const StripRun serial = run_strip(MPI_COMM_SELF, steps);
+    expect_bitwise_equal(serial.state, moved);
+    expect_bitwise_equal(serial.observed, observed);
     ok = !::testing::Test::HasFailure();
   }
   MPI_Bcast(&ok, 1, MPI_INT, 0, MPI_COMM_WORLD);

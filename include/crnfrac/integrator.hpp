@@ -39,7 +39,9 @@ struct GlobalState {
   std::vector<std::uint8_t> broken;
   std::vector<std::int64_t> break_step;  // per bond: the step whose break check broke it (0: broken at the start), -1 intact
   std::int64_t step = 0;
-  double dissipated_per_dt = 0.0, removed = 0.0;  // accumulators (per-rank parts summed)
+  // per atom: the dashpot power summed over the steps (times dt: the energy it dissipated), and
+  // the angle energy at that vertex dropped when its bonds broke
+  std::vector<double> dashpot_work, removed_energy;
 };
 
 class Dynamics {
@@ -83,6 +85,10 @@ public:
 
 private:
   void refresh_forces();
+  // Collective: per owned atom the pair (a, b), in global atom order on every rank (`all_index`:
+  // the gathered indices of owned_positions).
+  std::vector<Vec2> gather_per_atom(std::span<const double> a, std::span<const double> b,
+                                    std::span<const std::int32_t> all_index) const;
   MPI_Comm comm_;
   DynamicsParams params_;
   std::size_t global_atoms_ = 0, global_bonds_ = 0;
@@ -97,7 +103,7 @@ private:
   std::vector<std::int32_t> local_of_global_bond_;  // built by the first force_break (-1: not held)
   std::vector<double> bond_mid_x_;  // wrapped reference midpoint x of every local bond (tip position)
   bool forces_fresh_ = false;       // fx_/fy_ hold F(x, v) of the current state
-  double dissipation_before_refresh_ = 0.0;
+  std::vector<double> work_before_refresh_;  // per local atom: the dashpot work before this step's forces
   std::int64_t step_ = 0;
   double force_seconds_ = 0.0, halo_seconds_ = 0.0;
 };

@@ -15,6 +15,7 @@
 #include <span>
 #include <vector>
 
+#include "crnfrac/exact_sum.hpp"
 #include "crnfrac/halo.hpp"
 #include "crnfrac/model.hpp"
 
@@ -37,9 +38,10 @@ struct AtomState {
 // empty: at rest).
 AtomState local_state(const Network& net, const LocalDomain& domain, std::span<const Vec2> velocity = {});
 
-// Sums over the terms this rank counts: half of every bond at each owned end, angles at owned vertices.
+// Sums over the terms this rank counts: half of every bond at each owned end, angles at owned
+// vertices (exact sums: their totals over the ranks do not depend on the partition).
 struct LocalEnergy {
-  double bond = 0.0, angle = 0.0;
+  ExactSum bond, angle;
 };
 
 // The entries of each chunk of atoms by vectors of the bond loop (16 entries from the chunk's
@@ -77,10 +79,16 @@ public:
               const std::function<void()>& ghosts_ready = {});
 
   LocalEnergy energy(const AtomState& s) const;  // potential energy, broken bonds at the plateau
-  // Sum over calls of the dashpot power of the counted terms (times dt: the dissipated energy).
-  double dissipation_sum() const;
-  double removed_at_breaks() const { return removed_; }  // angle energy dropped when bonds broke, counted
-  void set_accumulators(double dissipation_sum, double removed);  // restart: totals (give 0 on all but one rank)
+  // The energy accumulators are kept per atom, so that they move with their atoms to another
+  // partition and their totals are exact sums of the same terms on any partition.
+  // Per local atom: the dashpot power summed over calls (times dt: the energy it dissipated;
+  // counted for owned atoms).
+  std::span<const double> dashpot_work() const { return work_; }
+  // Per local atom: the angle energy at that vertex dropped when bonds broke (owned atoms).
+  std::span<const double> removed_energy() const { return removed_; }
+  ExactSum dissipation_sum() const { return exact_sum(dashpot_work().first(owned())); }
+  ExactSum removed_at_breaks() const { return exact_sum(removed_energy().first(owned())); }
+  void set_accumulators(std::span<const double> dashpot_work, std::span<const double> removed);  // per local atom
   void set_broken(std::span<const std::uint8_t> local_broken);      // one flag per local bond
 
   std::size_t bond_count() const { return broken_.size(); }
@@ -95,6 +103,7 @@ public:
 
 private:
   void record_breaks(const AtomState& s);
+  std::size_t owned() const { return static_cast<std::size_t>(domain_.owned); }
   // Separation from local atom v to its slot-k neighbour (periodic image included).
   double slot_dx(const AtomState& s, std::size_t k, std::size_t v) const;
   double slot_dy(const AtomState& s, std::size_t k, std::size_t v) const;
@@ -122,10 +131,10 @@ private:
   std::vector<std::int32_t> gather_entry_;      // owned atom i, slot k: its entry in push_ at [k * owned + i]
   OffsetPieces gather_pieces_;                  // all slot rows of gather_entry_ together
   std::vector<double> work_;                    // per local atom: dashpot power summed over calls (owned count)
+  std::vector<double> removed_;                 // per local atom: angle energy dropped at breaks (owned count)
   // per local bond
   std::vector<std::uint8_t> broken_;            // persistent flag, kept in step with live_
   std::vector<std::uint8_t> bond_counted_;
-  double dissipation_offset_ = 0.0, removed_ = 0.0;
   std::vector<std::int32_t> last_breaks_;
   std::vector<std::int32_t> dead_chunks_;       // chunks in which slots died in the last compute(), ascending
 };

@@ -170,7 +170,7 @@ void add_bench(CLI::App& app) {
                   {"edge_cut", partition.edge_cut}, {"imbalance", partition.imbalance},
                   {"ghosts_min", ghost_min}, {"ghosts_max", ghost_max}, {"balance_moves", balancer.moves()},
                   {"balance_seconds", balancer.move_seconds()}, {"strip_atoms_min", strip_min},
-                  {"strip_atoms_max", strip_max}});
+                  {"strip_atoms_max", strip_max}, {"machine", machine_record()}});
     } else {
       say("bench: {} atoms, {} bonds, {} ranks, {} steps of dt {} (eta {}, breaking on)\n", net.atom_count(),
           net.bond_count(), ranks, opt->steps, p.dt, p.kernel.eta);

@@ -4,11 +4,13 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <limits>
 #include <optional>
 
 #include "crnfrac/error.hpp"
+#include "crnfrac/version.hpp"
 
 namespace crnfrac::cli {
 
@@ -94,6 +96,23 @@ CLI::Option* add_input_file(CLI::App* cmd, std::string& path, const std::string&
 
 void print_json(const nlohmann::json& record) {
   if (is_root()) std::cout << record.dump(2) << std::endl;
+}
+
+namespace {
+// lscpu's "Model name" is the "model name" line of /proc/cpuinfo on x86.
+std::string cpu_model_name() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  for (std::string line; std::getline(cpuinfo, line);)
+    if (line.starts_with("model name")) {
+      const auto colon = line.find(':');
+      if (colon != std::string::npos) return line.substr(line.find_first_not_of(" \t", colon + 1));
+    }
+  return "unknown";
+}
+}  // namespace
+
+nlohmann::json machine_record() {
+  return {{"cpu", cpu_model_name()}, {"compiler", kCompiler}, {"flags", kCompileFlags}};
 }
 
 }  // namespace crnfrac::cli

@@ -45,4 +45,8 @@ void say(fmt::format_string<Args...> format, Args&&... args) {
 
 void print_json(const nlohmann::json& record);  // rank 0, stdout, indented
 
+// What a speed figure was measured on: {"cpu": the CPU's model name as lscpu prints it,
+// "compiler", "flags"} of this build.
+nlohmann::json machine_record();
+
 }  // namespace crnfrac::cli

@@ -48,7 +48,7 @@ void add_fracture(CLI::App& app) {
                   {"strain_yy", r.strain_yy}, {"c_R_strained", std::isfinite(r.c_R_strained) ? nlohmann::json(r.c_R_strained) : nlohmann::json(nullptr)},
                   {"E_kinetic", r.final.kinetic}, {"E_potential", r.final.potential},
                   {"E_dissipated", r.final.dissipated}, {"E_removed_at_breaks", r.final.removed_at_breaks},
-                  {"E_total", r.final.total()}, {"cpu_seconds", r.cpu_seconds}};
+                  {"E_total", r.final.total()}, {"cpu_seconds", r.cpu_seconds}, {"machine", machine_record()}};
     if (r.resistance)
       record.update({{"resistance_solves", r.resistance->solves}, {"resistance_iterations", r.resistance->iterations},
                      {"resistance_setup_seconds", r.resistance->setup_seconds},
