@@ -36,15 +36,34 @@ ExactSum& ExactSum::operator+=(const ExactSum& other) {
   return *this;
 }
 
-double ExactSum::value() const {
-  // carry into canonical digits 0..2^32-1 below a signed top digit: one representation per
-  // value, so the rounding to double below is a function of the value alone
+// Carries into canonical digits 0..2^32-1 below a signed top digit: one representation per
+// value, so the rounding to double in value() is a function of the value alone.
+std::array<std::int64_t, ExactSum::kDigits> ExactSum::normalized() const {
   std::array<std::int64_t, kDigits> d = digit_;
   for (int k = 0; k + 1 < kDigits; ++k) {
     const std::int64_t carry = d[k] >> 32;  // arithmetic shift: floor division by 2^32
     d[k] -= carry * (std::int64_t{1} << 32);
     d[k + 1] += carry;
   }
+  return d;
+}
+
+std::array<double, ExactSum::kDigits> ExactSum::digits() const {
+  const auto d = normalized();
+  std::array<double, kDigits> out;
+  for (int k = 0; k < kDigits; ++k) out[k] = static_cast<double>(d[k]);
+  return out;
+}
+
+ExactSum ExactSum::from_digits(std::span<const double> digits) {
+  if (digits.size() != kDigits) throw std::invalid_argument(fmt::format("ExactSum: {} digits, not {}", digits.size(), kDigits));
+  ExactSum s;
+  for (int k = 0; k < kDigits; ++k) s.digit_[k] = static_cast<std::int64_t>(digits[k]);
+  return s;
+}
+
+double ExactSum::value() const {
+  const auto d = normalized();
   double v = static_cast<double>(d[kDigits - 1]);
   for (int k = kDigits - 2; k >= 0; --k) v = v * 0x1p32 + static_cast<double>(d[k]);
   return std::ldexp(v, -kFractionBits);

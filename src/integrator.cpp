@@ -98,6 +98,7 @@ void Dynamics::refresh_forces() {
   force_seconds_ += MPI_Wtime() - t0 - halo;
   halo_seconds_ += halo;
   forces_fresh_ = true;
+  restored_work_includes_step_ = false;
 }
 
 void Dynamics::step() {
@@ -116,8 +117,7 @@ void Dynamics::step() {
 
 Observables Dynamics::observe() {
   if (!forces_fresh_) {  // (forces are fresh only if this step was observed already)
-    const auto work = kernel_.dashpot_work();
-    work_before_refresh_.assign(work.begin(), work.end());
+    if (!restored_work_includes_step_) work_before_refresh_ = kernel_.dissipation_sum();
     refresh_forces();  // also books breaks of the current positions
   }
   Observables o;
@@ -138,7 +138,7 @@ Observables Dynamics::observe() {
   const LocalEnergy e = kernel_.energy(state_);
   sum[kPotential] = e.bond;
   sum[kPotential] += e.angle;
-  sum[kWorkBefore] = exact_sum(std::span(work_before_refresh_).first(static_cast<std::size_t>(domain_.owned)));
+  sum[kWorkBefore] = work_before_refresh_;
   sum[kWorkNow] = kernel_.dissipation_sum();
   sum[kRemoved] = kernel_.removed_at_breaks();
   sum[kBroken] += static_cast<double>(kernel_.broken_counted());
@@ -202,10 +202,14 @@ GlobalState Dynamics::gather_state() const {
   g.position.resize(global_atoms_);
   for (std::size_t k = 0; k < all_idx.size(); ++k) g.position[all_idx[k]] = {all_xy[2 * k], all_xy[2 * k + 1]};
   g.velocity = gather_per_atom(state_.vx, state_.vy, all_idx);
-  // The dashpot work up to this step: if observe() already evaluated this step's forces, their
-  // power belongs to the next step (a restart evaluates them again).
-  const auto work = forces_fresh_ ? std::span<const double>(work_before_refresh_) : kernel_.dashpot_work();
-  const auto accumulators = gather_per_atom(work, kernel_.removed_energy(), all_idx);
+  // If observe() already evaluated this step's forces, the work holds their power, which a
+  // restart evaluates again without adding it.
+  g.work_includes_step = forces_fresh_;
+  if (forces_fresh_) {
+    g.work_before_step = work_before_refresh_;
+    ExactSum::allreduce(std::span(&g.work_before_step, 1), comm_);
+  }
+  const auto accumulators = gather_per_atom(kernel_.dashpot_work(), kernel_.removed_energy(), all_idx);
   g.dashpot_work.resize(global_atoms_);
   g.removed_energy.resize(global_atoms_);
   for (std::size_t i = 0; i < global_atoms_; ++i) {
@@ -265,7 +269,9 @@ void Dynamics::restore(const GlobalState& g) {
     work[k] = g.dashpot_work[domain_.global_atom[k]];
     removed[k] = g.removed_energy[domain_.global_atom[k]];
   }
-  kernel_.set_accumulators(work, removed);
+  kernel_.set_accumulators(work, removed, g.work_includes_step);
+  restored_work_includes_step_ = g.work_includes_step;  // the total before this step's power, on rank 0
+  work_before_refresh_ = domain_.rank == 0 ? g.work_before_step : ExactSum{};
   step_ = g.step;
   forces_fresh_ = false;
 }

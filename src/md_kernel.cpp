@@ -208,7 +208,6 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
   push_x_.assign(slots * nl + 1, 0.0);
   push_y_.assign(slots * nl + 1, 0.0);
   work_.assign(nl, 0.0);
-  removed_.assign(nl, 0.0);
 
   // Owned atom i takes from the neighbour n across its bond slot k the push of n's angles at
   // n's slot of that bond. Those angles all have i as an end, so the domain holds their bonds.
@@ -512,7 +511,11 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
     p_.damp_angles ? periodic_y.template operator()<S, true>() : periodic_y.template operator()<S, false>();
   };
   dead_chunks_.clear();
+  std::vector<double> restored_work;  // (restore is rare: a copy here keeps the hot loop as it is)
+  if (skip_next_work_) restored_work = work_;
   slots_ == 3 ? damped.template operator()<3>() : damped.template operator()<4>();
+  if (skip_next_work_) work_ = std::move(restored_work);
+  skip_next_work_ = false;
   last_breaks_.clear();
   if (!dead_chunks_.empty()) record_breaks(s);
   return static_cast<int>(last_breaks_.size());
@@ -565,7 +568,7 @@ void BondKernel::record_breaks(const AtomState& s) {
           if (!present_[p * local_ + v]) continue;
           const auto f1 = broken_[slot_bond_[k * local_ + v]], f2 = broken_[slot_bond_[l * local_ + v]];
           if (f1 == 1 || f2 == 1 || (f1 == 0 && f2 == 0)) continue;
-          removed_[v] += angle_energy(s, k, l, v);
+          removed_[static_cast<std::int32_t>(v)] += angle_energy(s, k, l, v);
         }
   }
   for (auto b : last_breaks_) broken_[b] = 1;
@@ -601,9 +604,25 @@ std::int64_t BondKernel::broken_counted() const {
   return n;
 }
 
-void BondKernel::set_accumulators(std::span<const double> dashpot_work, std::span<const double> removed) {
+ExactSum BondKernel::removed_at_breaks() const {
+  ExactSum sum;  // (in any order: the sum is exact)
+  for (const auto& [atom, energy] : removed_) sum += energy;
+  return sum;
+}
+
+std::vector<double> BondKernel::removed_energy() const {
+  std::vector<double> dense(local_, 0.0);
+  for (const auto& [atom, energy] : removed_) dense[atom] = energy;
+  return dense;
+}
+
+void BondKernel::set_accumulators(std::span<const double> dashpot_work, std::span<const double> removed,
+                                  bool work_includes_next_compute) {
   std::copy(dashpot_work.begin(), dashpot_work.end(), work_.begin());
-  std::copy(removed.begin(), removed.end(), removed_.begin());
+  removed_.clear();
+  for (std::size_t v = 0; v < owned(); ++v)
+    if (removed[v] != 0.0) removed_[static_cast<std::int32_t>(v)] = removed[v];
+  skip_next_work_ = work_includes_next_compute;
 }
 
 double BondKernel::gathered_share() const {
@@ -618,7 +637,7 @@ std::size_t BondKernel::memory_bytes() const {
   std::size_t pieces = gather_pieces_.memory_bytes();
   for (const auto& p : neighbour_pieces_) pieces += p.memory_bytes();
   return pieces + bytes(neighbour_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
-         bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + bytes(removed_) + bytes(broken_) + bytes(bond_counted_) +
+         bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + removed_.size() * 32 + bytes(broken_) + bytes(bond_counted_) +
          bytes(last_breaks_) + bytes(dead_chunks_);
 }
 

@@ -516,12 +516,15 @@ void write_checkpoint(const std::string& path, const Checkpoint& c) {
     h5::Handle g = h5::create_group(file, "/checkpoint");
     h5::write_attribute(g, "step", c.state.step);
     h5::write_attribute(g, "frames", static_cast<std::int64_t>(c.frames));
+    h5::write_attribute(g, "work_includes_step", static_cast<std::int64_t>(c.state.work_includes_step));
     h5::write_attribute(g, "fingerprint", c.fingerprint);
     h5::write(g, "position", {n, 2}, &c.state.position.data()->x);
     h5::write(g, "velocity", {n, 2}, &c.state.velocity.data()->x);
     h5::write(g, "reference", {n, 2}, &c.reference.data()->x);
     h5::write(g, "dashpot_work", {n}, c.state.dashpot_work.data());
     h5::write(g, "removed_energy", {n}, c.state.removed_energy.data());
+    const auto before = c.state.work_before_step.digits();
+    h5::write(g, "work_before_step", {before.size()}, before.data());
     h5::write(g, "broken", {m}, reinterpret_cast<const std::int8_t*>(c.state.broken.data()));
     const std::vector<double> break_step(c.state.break_step.begin(), c.state.break_step.end());  // exact below 2^53
     h5::write(g, "break_step", {m}, break_step.data());
@@ -546,6 +549,7 @@ Checkpoint read_checkpoint(const std::string& path) {
   for (const auto& [key, v] : h5::read_attributes(g)) {
     if (key == "step") c.state.step = v.integer;
     if (key == "frames") c.frames = static_cast<hsize_t>(v.integer);
+    if (key == "work_includes_step") c.state.work_includes_step = v.integer != 0;
     if (key == "fingerprint") c.fingerprint = v.text;
   }
   auto vecs = [&](const char* name) {
@@ -559,6 +563,10 @@ Checkpoint read_checkpoint(const std::string& path) {
   c.reference = vecs("reference");
   c.state.dashpot_work = h5::read_doubles(g, "dashpot_work", path);
   c.state.removed_energy = h5::read_doubles(g, "removed_energy", path);
+  const auto before = h5::read_doubles(g, "work_before_step", path);
+  if (before.size() != ExactSum::kDigits)
+    throw InputError(fmt::format("{}: /checkpoint/work_before_step needs {} values", path, ExactSum::kDigits));
+  c.state.work_before_step = ExactSum::from_digits(before);
   if (c.state.dashpot_work.size() != c.state.position.size() || c.state.removed_energy.size() != c.state.position.size())
     throw InputError(fmt::format("{}: /checkpoint/dashpot_work and removed_energy need one value per atom", path));
   for (auto b : h5::read_integers(g, "broken", path)) c.state.broken.push_back(static_cast<std::uint8_t>(b));

@@ -1,11 +1,13 @@
 // Restart equality: a fracture run interrupted at a checkpoint and continued with --restart ends
-// in bitwise the same state (positions, velocities, broken bonds) as the uninterrupted run, and
-// the run file holds every frame once.
+// in bitwise the same state (positions, velocities, broken bonds) and energies as the
+// uninterrupted run, and the run file holds every frame once.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
+
+#include <fmt/format.h>
 
 #include "crnfrac/fracture.hpp"
 #include "crnfrac/h5.hpp"
@@ -44,6 +46,14 @@ TEST(MdRestart, ContinuedRunIsBitwiseTheUninterruptedOne) {
   EXPECT_EQ(whole.state.broken, resumed.state.broken);
   EXPECT_EQ(whole.state.break_step, resumed.state.break_step);
   EXPECT_EQ(whole.final.broken_bonds, resumed.final.broken_bonds);
+  // The checkpoint at step 400 was written after that step's observation had evaluated its forces:
+  // the dashpot work it holds includes their power, which the restart must not add again.
+  const auto energies = [](const Observables& o) {
+    return std::vector<double>{o.kinetic, o.potential, o.dissipated, o.removed_at_breaks};
+  };
+  EXPECT_GT(whole.final.dissipated, 0.0);
+  EXPECT_GT(whole.final.removed_at_breaks, 0.0);
+  EXPECT_EQ(energies(whole.final), energies(resumed.final));
 
   MPI_Barrier(MPI_COMM_WORLD);
   if (is_root()) {
@@ -55,6 +65,10 @@ TEST(MdRestart, ContinuedRunIsBitwiseTheUninterruptedOne) {
               h5::read_doubles(b, "/particles/network/position/value", "part.h5"));
     EXPECT_EQ(h5::read_integers(a, "/observables/broken_bonds/step", "whole.h5"),
               h5::read_integers(b, "/observables/broken_bonds/step", "part.h5"));
+    for (const char* energy : {"dissipated_energy", "kinetic_energy", "removed_at_breaks_energy"}) {
+      const std::string set = fmt::format("/observables/{}/value", energy);
+      EXPECT_EQ(h5::read_doubles(a, set, "whole.h5"), h5::read_doubles(b, set, "part.h5")) << energy;
+    }
     const auto times_a = h5::read_doubles(a, "/connectivity/break_time", "whole.h5");
     EXPECT_EQ(times_a, h5::read_doubles(b, "/connectivity/break_time", "part.h5"));
     EXPECT_EQ(h5::read_integers(a, "/connectivity/seed", "whole.h5"), h5::read_integers(b, "/connectivity/seed", "part.h5"));

@@ -21,11 +21,16 @@ public:
   ExactSum& operator+=(double term) { add(term); return *this; }
   ExactSum& operator+=(const ExactSum& other);
   double value() const;  // the fixed-point sum, rounded to double
+  // The sum as canonical digits (0 <= digit < 2^32 below a signed top digit), each exact as a
+  // double: a sum stored in a file comes back bitwise.
+  std::array<double, kDigits> digits() const;
+  static ExactSum from_digits(std::span<const double> digits);
 
   // Collective: every rank's sums replaced by their totals over `comm`.
   static void allreduce(std::span<ExactSum> sums, MPI_Comm comm);
 
 private:
+  std::array<std::int64_t, kDigits> normalized() const;
   std::array<std::int64_t, kDigits> digit_{};  // digit k weighs 2^(32 k - kFractionBits)
 };
 

@@ -42,6 +42,10 @@ struct GlobalState {
   // per atom: the dashpot power summed over the steps (times dt: the energy it dissipated), and
   // the angle energy at that vertex dropped when its bonds broke
   std::vector<double> dashpot_work, removed_energy;
+  // dashpot_work already holds the power at this step's positions; then work_before_step is
+  // the total work without it
+  bool work_includes_step = false;
+  ExactSum work_before_step;
 };
 
 class Dynamics {
@@ -103,7 +107,8 @@ private:
   std::vector<std::int32_t> local_of_global_bond_;  // built by the first force_break (-1: not held)
   std::vector<double> bond_mid_x_;  // wrapped reference midpoint x of every local bond (tip position)
   bool forces_fresh_ = false;       // fx_/fy_ hold F(x, v) of the current state
-  std::vector<double> work_before_refresh_;  // per local atom: the dashpot work before this step's forces
+  ExactSum work_before_refresh_;  // the owned atoms' dashpot work before this step's forces
+  bool restored_work_includes_step_ = false;
   std::int64_t step_ = 0;
   double force_seconds_ = 0.0, halo_seconds_ = 0.0;
 };

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <functional>
 #include <span>
+#include <unordered_map>
 #include <vector>
 
 #include "crnfrac/exact_sum.hpp"
@@ -85,10 +86,14 @@ public:
   // counted for owned atoms).
   std::span<const double> dashpot_work() const { return work_; }
   // Per local atom: the angle energy at that vertex dropped when bonds broke (owned atoms).
-  std::span<const double> removed_energy() const { return removed_; }
+  std::vector<double> removed_energy() const;
   ExactSum dissipation_sum() const { return exact_sum(dashpot_work().first(owned())); }
-  ExactSum removed_at_breaks() const { return exact_sum(removed_energy().first(owned())); }
-  void set_accumulators(std::span<const double> dashpot_work, std::span<const double> removed);  // per local atom
+  ExactSum removed_at_breaks() const;
+  // Restart: the accumulators per local atom. `work_includes_next_compute`: the work already holds
+  // the power of the next compute() (the state was saved after this step's forces), which then
+  // evaluates it without adding it again.
+  void set_accumulators(std::span<const double> dashpot_work, std::span<const double> removed,
+                        bool work_includes_next_compute);
   void set_broken(std::span<const std::uint8_t> local_broken);      // one flag per local bond
 
   std::size_t bond_count() const { return broken_.size(); }
@@ -131,7 +136,8 @@ private:
   std::vector<std::int32_t> gather_entry_;      // owned atom i, slot k: its entry in push_ at [k * owned + i]
   OffsetPieces gather_pieces_;                  // all slot rows of gather_entry_ together
   std::vector<double> work_;                    // per local atom: dashpot power summed over calls (owned count)
-  std::vector<double> removed_;                 // per local atom: angle energy dropped at breaks (owned count)
+  std::unordered_map<std::int32_t, double> removed_;  // owned vertex: angle energy dropped at breaks (few atoms)
+  bool skip_next_work_ = false;
   // per local bond
   std::vector<std::uint8_t> broken_;            // persistent flag, kept in step with live_
   std::vector<std::uint8_t> bond_counted_;
