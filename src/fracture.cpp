@@ -124,6 +124,7 @@ const std::vector<Key>& keys() {
       boolean("breaking", &FractureConfig::breaking),
       boolean("periodic_x", &FractureConfig::periodic_x),
       boolean("relax", &FractureConfig::relax),
+      boolean("relax_seeded", &FractureConfig::relax_seeded),
       real("relax_tolerance", &FractureConfig::relax_tolerance),
       integer("relax_steps", &FractureConfig::relax_steps),
       real("stop_margin", &FractureConfig::stop_margin),
@@ -208,10 +209,10 @@ void validate(const FractureConfig& c) {
 // The physics of a run, which a restart must share (not the step limit or output intervals).
 std::string physics_fingerprint(const FractureConfig& c, double delta, const Network& sample) {
   return fmt::format("sample_content={:016x} delta={:.17g} eta={:.17g} damp_angles={} dt={:.17g} k_theta={:.17g} k_r={:.17g} a={:.17g} "
-                     "break_ratio={:.17g} mass={:.17g} crack_length={:.17g} breaking={} relax={} relax_tolerance={:.17g} "
+                     "break_ratio={:.17g} mass={:.17g} crack_length={:.17g} breaking={} relax={} relax_seeded={} relax_tolerance={:.17g} "
                      "relax_steps={} periodic_x={} drive_speed={:.17g} drive_length={:.17g}",
                      content_hash(sample), delta, c.eta, c.damp_angles, c.dt, c.model.k_theta, c.model.k_r, c.model.a,
-                     c.model.break_ratio, c.model.mass, c.crack_length, c.breaking, c.relax, c.relax_tolerance,
+                     c.model.break_ratio, c.model.mass, c.crack_length, c.breaking, c.relax, c.relax_seeded, c.relax_tolerance,
                      c.relax_steps, c.periodic_x, c.drive_speed, c.drive_length);
 }
 

@@ -187,11 +187,12 @@ void relax_start(const FractureConfig& config, LoadedStrip& strip, MPI_Comm comm
     options.force_tolerance = config.relax_tolerance;
     options.max_steps = static_cast<int>(config.relax_steps);
     options.frozen = strip.grips;
-    options.broken = strip.seed;
+    if (config.relax_seeded) options.broken = strip.seed;  // (else the seed is cut after: the MD opens it)
     Model unbreakable = config.model;
     unbreakable.break_ratio = 1e6;
     const RelaxResult r = relax(start, strip.angles, unbreakable, options);
-    fmt::print(stderr, "relaxed the strained, seeded strip: {} steps, max force {:.3g}{}\n", r.steps, r.max_force,
+    fmt::print(stderr, "relaxed the strained{} strip: {} steps, max force {:.3g}{}\n",
+               config.relax_seeded ? ", seeded" : " uniform (the seed is cut after it)", r.steps, r.max_force,
                r.converged ? "" : " (not converged: continuing)");
     for (std::size_t i = 0; i < start.atom_count(); ++i) {
       xy[2 * i] = start.position[i].x;

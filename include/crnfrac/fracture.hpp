@@ -33,6 +33,8 @@ struct FractureConfig {
   bool breaking = true;
   bool periodic_x = false;            // keep the sample's periodic x; default: free left and right ends
   bool relax = true;                  // static relaxation (breaking off) before the run
+  bool relax_seeded = true;           // relax with the seed cut (the crack opens statically), or the
+                                      // uniform strip, the seed cut after it (the faces spring open)
   double relax_tolerance = 1e-6;
   std::int64_t relax_steps = 100000;
   double stop_margin = -1.0;          // stop when the tip is this close to the right end; < 0: W/4
