@@ -9,7 +9,6 @@
 #include <queue>
 #include <unordered_map>
 
-#include "crnfrac/disjoint_sets.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/rings.hpp"
 #include "crnfrac/strip.hpp"
@@ -47,17 +46,16 @@ LineFit fit_line(std::span<const double> x, std::span<const double> y) {
 
 namespace {
 
-// Broken bonds linked when they share a closed ring: a crack runs through the rings it opens,
-// breaking two (or more) bonds of each, so this follows a meandering crack of any shape. A
-// union-find (DisjointSets) keeps the clusters with their furthest-forward member.
+// The broken bonds' links. Two broken bonds are *linked* when they share a closed ring: a crack
+// runs through the rings it opens, breaking two (or more) bonds of each, so this follows a
+// meandering crack of any shape. They are *bridged* when a ring of one shares a bond with a ring of
+// the other: the crack went on beyond one intact bond (a ligament left behind when the tip's damage
+// ran ahead of it), which the main crack may cross where nothing linked does.
 class CrackGraph {
 public:
-  CrackGraph(const Network& net, std::vector<Vec2> midpoint) : mid_(std::move(midpoint)), sets_(mid_.size()) {
+  CrackGraph(const Network& net, std::vector<Vec2> midpoint, std::vector<std::uint8_t> broken)
+      : mid_(std::move(midpoint)), broken_(std::move(broken)) {
     const std::size_t m = mid_.size();
-    front_.resize(m);
-    std::iota(front_.begin(), front_.end(), 0);
-    seeded_.assign(m, 0);
-    added_.assign(m, 0);
     bond_rings_.assign(m, {-1, -1});
     const Adjacency adj = build_adjacency(net);
     auto bond_between = [&](std::int32_t u, std::int32_t v) {
@@ -80,39 +78,41 @@ public:
     }
   }
 
-  // Adds bond b and links it to the broken bonds of its rings.
-  void add(std::int32_t b, bool seed) {
-    seeded_[b] = seed;
-    added_[b] = 1;
-    for (std::int32_t other : near(b)) unite(b, other);
-  }
-
   // The broken bonds that share a ring with b.
-  std::vector<std::int32_t> near(std::int32_t b) const {
+  std::vector<std::int32_t> linked(std::int32_t b) const {
     std::vector<std::int32_t> out;
     for (std::int32_t r : bond_rings_[b])
-      if (r >= 0)
-        for (std::int32_t o : ring_bonds_[r])
-          if (o != b && added_[o]) out.push_back(o);
+      if (r >= 0) broken_in(r, b, out);
     return out;
   }
 
-  bool seeded(std::int32_t b) { return seeded_[sets_.find(b)] != 0; }
-  std::int32_t front(std::int32_t b) { return front_[sets_.find(b)]; }
+  // The broken bonds not linked to b that lie on a ring next to one of b's rings.
+  std::vector<std::int32_t> bridged(std::int32_t b) const {
+    std::vector<std::int32_t> own = linked(b), out;
+    for (std::int32_t r : bond_rings_[b]) {
+      if (r < 0) continue;
+      for (std::int32_t side : ring_bonds_[r])
+        for (std::int32_t next : bond_rings_[side])
+          if (next >= 0 && next != r) broken_in(next, b, out);
+    }
+    std::sort(out.begin(), out.end());
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+    std::erase_if(out, [&](std::int32_t o) { return std::find(own.begin(), own.end(), o) != own.end(); });
+    return out;
+  }
+
+  bool broken(std::int32_t b) const { return broken_[b] != 0; }
+  const std::vector<std::uint8_t>& broken_flags() const { return broken_; }
   const Vec2& midpoint(std::int32_t b) const { return mid_[b]; }
 
 private:
-  void unite(std::int32_t a, std::int32_t b) {
-    const auto [root, absorbed] = sets_.unite(a, b);
-    if (root == absorbed) return;
-    seeded_[root] = seeded_[root] || seeded_[absorbed];
-    if (mid_[front_[absorbed]].x > mid_[front_[root]].x) front_[root] = front_[absorbed];
+  void broken_in(std::int32_t ring, std::int32_t except, std::vector<std::int32_t>& out) const {
+    for (std::int32_t o : ring_bonds_[ring])
+      if (o != except && broken_[o]) out.push_back(o);
   }
 
   std::vector<Vec2> mid_;
-  DisjointSets<std::int32_t> sets_;
-  std::vector<std::int32_t> front_;
-  std::vector<std::uint8_t> seeded_, added_;
+  std::vector<std::uint8_t> broken_;
   std::vector<std::array<std::int32_t, 2>> bond_rings_;
   std::vector<std::vector<std::int32_t>> ring_bonds_;
 };
@@ -127,35 +127,40 @@ std::vector<Vec2> bond_midpoints(const Network& net) {
   return mid;
 }
 
-// Shortest path through linked broken bonds (Dijkstra, Euclidean steps) from any of `sources`
-// to `target`, over the bonds flagged in `member`.
-std::vector<std::int32_t> shortest_path(const CrackGraph& g, const std::vector<std::int32_t>& sources, std::int32_t target,
-                                        const std::vector<std::uint8_t>& member) {
-  std::unordered_map<std::int32_t, double> dist;
+// The main crack: from the seed bonds, the path through broken bonds to the furthest (largest x)
+// broken bond reachable over links and bridges, crossing as few bridges as possible and, among
+// those paths, the shortest (Dijkstra, Euclidean steps between midpoints). Returns the path's bonds.
+std::vector<std::int32_t> main_crack_path(const CrackGraph& g, const std::vector<std::int32_t>& seeds) {
+  struct Cost {
+    int bridges = 0;
+    double length = 0;
+    auto operator<=>(const Cost&) const = default;
+  };
+  std::unordered_map<std::int32_t, Cost> cost;
   std::unordered_map<std::int32_t, std::int32_t> prev;
-  using Item = std::pair<double, std::int32_t>;
+  using Item = std::pair<Cost, std::int32_t>;
   std::priority_queue<Item, std::vector<Item>, std::greater<>> queue;
-  for (std::int32_t s : sources) {
-    dist[s] = 0;
-    queue.push({0, s});
+  for (std::int32_t s : seeds) {
+    cost[s] = {};
+    queue.push({{}, s});
   }
+  std::int32_t tip = seeds.front();
+  auto relax_to = [&](std::int32_t from, std::int32_t to, Cost c) {
+    auto it = cost.find(to);
+    if (it != cost.end() && !(c < it->second)) return;
+    cost[to] = c;
+    prev[to] = from;
+    queue.push({c, to});
+  };
   while (!queue.empty()) {
-    const auto [d, b] = queue.top();
+    const auto [c, b] = queue.top();
     queue.pop();
-    if (d > dist[b]) continue;
-    if (b == target) break;
-    for (std::int32_t o : g.near(b)) {
-      if (!member[o]) continue;
-      const double nd = d + norm(g.midpoint(o) - g.midpoint(b));
-      auto it = dist.find(o);
-      if (it == dist.end() || nd < it->second) {
-        dist[o] = nd;
-        prev[o] = b;
-        queue.push({nd, o});
-      }
-    }
+    if (cost[b] < c) continue;
+    if (g.midpoint(b).x > g.midpoint(tip).x) tip = b;
+    for (std::int32_t o : g.linked(b)) relax_to(b, o, {c.bridges, c.length + norm(g.midpoint(o) - g.midpoint(b))});
+    for (std::int32_t o : g.bridged(b)) relax_to(b, o, {c.bridges + 1, c.length + norm(g.midpoint(o) - g.midpoint(b))});
   }
-  std::vector<std::int32_t> path{target};
+  std::vector<std::int32_t> path{tip};
   while (prev.count(path.back())) path.push_back(prev[path.back()]);
   return path;
 }
@@ -242,28 +247,19 @@ BreakEvents break_events(std::span<const double> break_time, std::span<const std
   return out;
 }
 
-// Adds the breaks to the graph in time order and records the main-crack tip (rep.tip) and the
-// damage front (the furthest broken bond) each time they move forward.
-std::vector<TipPoint> trace_tip(CrackGraph& graph, const BreakEvents& breaks, std::span<const double> break_time,
-                                CrackReport& rep) {
-  for (std::int32_t b : breaks.seeds) graph.add(b, true);
-  rep.x_seed_tip = graph.midpoint(graph.front(breaks.seeds.front())).x;
+// The main-crack tip x_tip(t) (rep.tip): the furthest bond of the main path broken by t, one
+// point each time it moves forward; returns the damage front (the furthest broken bond anywhere)
+// likewise. Damage that ran ahead and became the main crack counts from when it broke.
+std::vector<TipPoint> trace_tip(const CrackGraph& graph, const BreakEvents& breaks, const std::vector<std::uint8_t>& on_path,
+                                std::span<const double> break_time, CrackReport& rep) {
+  rep.x_seed_tip = -INFINITY;
   for (std::int32_t b : breaks.seeds) rep.x_seed_tip = std::max(rep.x_seed_tip, graph.midpoint(b).x);
-
   double tip_x = rep.x_seed_tip, damage_x = rep.x_seed_tip;
   std::vector<TipPoint> front;
   for (std::int32_t b : breaks.events) {
-    if (graph.midpoint(b).x > damage_x) {
-      damage_x = graph.midpoint(b).x;
-      front.push_back({break_time[b], damage_x, graph.midpoint(b).y});
-    }
-    graph.add(b, false);
-    if (!graph.seeded(b)) continue;
-    const std::int32_t f = graph.front(b);
-    if (graph.midpoint(f).x > tip_x) {
-      tip_x = graph.midpoint(f).x;
-      rep.tip.push_back({break_time[b], tip_x, graph.midpoint(f).y});
-    }
+    const Vec2& p = graph.midpoint(b);
+    if (p.x > damage_x) damage_x = p.x, front.push_back({break_time[b], p.x, p.y});
+    if (on_path[b] && p.x > tip_x) tip_x = p.x, rep.tip.push_back({break_time[b], p.x, p.y});
   }
   rep.tip_x_final = tip_x;
   rep.t_last_advance = rep.tip.empty() ? 0.0 : rep.tip.back().t;
@@ -285,9 +281,9 @@ bool fit_velocity(const std::vector<TipPoint>& front, double transient, double m
   const double still = t_end - rep.t_last_advance;
   const bool arrested = !reached_end && (still > opt.arrest_fraction * t_end || (opt.arrest_time > 0 && still >= opt.arrest_time));
 
-  // If the main tip jumped across the window (it linked up with damage ahead: a macro-branched
-  // CRN crack), the damage front gives v instead (docs/model.md, Crack measurements: branches
-  // lag, so it is the tip where it differs).
+  // If the main path has too few advances in the window while damage reached the end (the crack
+  // ahead is not linked or bridged to the seed's), the damage front gives v instead (docs/model.md,
+  // Crack measurements: branches lag, so it is the tip where it differs).
   std::vector<double> ts, xs;
   auto in_window = [&](const std::vector<TipPoint>& points) {
     ts.clear(), xs.clear();
@@ -342,16 +338,12 @@ void surface_length(const BreakEvents& breaks, std::span<const double> break_tim
   rep.tip_rate_rms = smoothed_rate(rep.time, tip_on_grid, tau, rep.window_t0, rep.window_t1).rms;
 }
 
-// The main path from the seed to the tip (flags per bond), with the counts of broken bonds on it
-// and off the midline.
-std::vector<std::uint8_t> main_path(CrackGraph& graph, const BreakEvents& breaks,
-                                    const std::vector<std::uint8_t>& broken, const CrackOptions& opt, CrackReport& rep) {
-  std::vector<std::uint8_t> on_path(broken.size(), 0);
-  // The seed may fall into several clusters (its end bonds can lie on open rings only).
-  std::int32_t tip_bond = graph.front(breaks.seeds.front());
-  for (std::int32_t b : breaks.seeds)
-    if (graph.midpoint(graph.front(b)).x > graph.midpoint(tip_bond).x) tip_bond = graph.front(b);
-  for (std::int32_t b : shortest_path(graph, breaks.seeds, tip_bond, broken)) on_path[b] = 1;
+// The main path (flags per bond, seeds included), with the counts of broken bonds on it and off
+// the midline.
+std::vector<std::uint8_t> main_path(const CrackGraph& graph, const BreakEvents& breaks, const CrackOptions& opt,
+                                    CrackReport& rep) {
+  std::vector<std::uint8_t> on_path(graph.broken_flags().size(), 0);
+  for (std::int32_t b : main_crack_path(graph, breaks.seeds)) on_path[b] = 1;
   for (std::int32_t b : breaks.seeds) on_path[b] = 1;
   rep.broken_total = static_cast<int>(breaks.events.size());
   for (std::int32_t b : breaks.events) {
@@ -362,11 +354,10 @@ std::vector<std::uint8_t> main_path(CrackGraph& graph, const BreakEvents& breaks
 }
 
 // The broken bonds off the main path, grouped into linked clusters, longest first.
-std::vector<Branch> branches(const CrackGraph& graph, const BreakEvents& breaks, const std::vector<std::uint8_t>& broken,
-                             const std::vector<std::uint8_t>& on_path, double margin, const CrackOptions& opt,
-                             double x_end) {
+std::vector<Branch> branches(const CrackGraph& graph, const BreakEvents& breaks, const std::vector<std::uint8_t>& on_path,
+                             double margin, const CrackOptions& opt, double x_end) {
   std::vector<Branch> out;
-  std::vector<std::uint8_t> done(broken.size(), 0);
+  std::vector<std::uint8_t> done(on_path.size(), 0);
   for (std::int32_t start : breaks.events) {
     if (on_path[start] || done[start]) continue;
     Branch br{0, INFINITY, -INFINITY, 0, false};
@@ -377,8 +368,8 @@ std::vector<Branch> branches(const CrackGraph& graph, const BreakEvents& breaks,
       stack.pop_back();
       ++br.bonds;
       br.x_min = std::min(br.x_min, graph.midpoint(b).x), br.x_max = std::max(br.x_max, graph.midpoint(b).x);
-      for (std::int32_t o : graph.near(b))
-        if (broken[o] && !on_path[o] && !done[o]) done[o] = 1, stack.push_back(o);
+      for (std::int32_t o : graph.linked(b))
+        if (!on_path[o] && !done[o]) done[o] = 1, stack.push_back(o);
     }
     br.length = opt.eps * br.bonds;
     // A macro-branch runs alongside the main crack into the end zone, not a few bonds there.
@@ -402,17 +393,16 @@ CrackReport measure_crack(const Network& net, std::span<const double> break_time
   const double transient = opt.transient_length >= 0 ? opt.transient_length : rep.W;
   const double margin = opt.end_margin >= 0 ? opt.end_margin : rep.W / 4;
 
-  CrackGraph graph(net, bond_midpoints(net));
   const BreakEvents breaks = break_events(break_time, seed);
-  const std::vector<TipPoint> front = trace_tip(graph, breaks, break_time, rep);
-  const bool reached_end = fit_velocity(front, transient, margin, t_end, opt, rep);
-  surface_length(breaks, break_time, t_end, opt, rep);
-
   std::vector<std::uint8_t> broken(m, 0);
   for (std::int32_t b : breaks.seeds) broken[b] = 1;
   for (std::int32_t b : breaks.events) broken[b] = 1;
-  const std::vector<std::uint8_t> on_path = main_path(graph, breaks, broken, opt, rep);
-  rep.branches = branches(graph, breaks, broken, on_path, margin, opt, rep.x_end);
+  const CrackGraph graph(net, bond_midpoints(net), std::move(broken));
+  const std::vector<std::uint8_t> on_path = main_path(graph, breaks, opt, rep);
+  const std::vector<TipPoint> front = trace_tip(graph, breaks, on_path, break_time, rep);
+  const bool reached_end = fit_velocity(front, transient, margin, t_end, opt, rep);
+  surface_length(breaks, break_time, t_end, opt, rep);
+  rep.branches = branches(graph, breaks, on_path, margin, opt, rep.x_end);
 
   const bool macro = std::any_of(rep.branches.begin(), rep.branches.end(), [](const Branch& b) { return b.reaches_end; });
   rep.outcome = macro ? CrackOutcome::branched : reached_end ? CrackOutcome::through : CrackOutcome::arrested;

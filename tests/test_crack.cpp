@@ -29,6 +29,21 @@ struct StraightCrack {
       else when[b] = (m.x - x_seed) / v;
     }
   }
+
+  // Free left and right ends, as fracture runs cut them: the bonds closing the periodic x
+  // boundary removed (otherwise the crack's far end is linked to the seed across it).
+  void open_ends() {
+    std::vector<Bond> kept;
+    std::vector<double> kept_when;
+    std::vector<std::uint8_t> kept_seed;
+    for (std::size_t b = 0; b < net.bond_count(); ++b) {
+      const Vec2 d = net.position[net.bonds[b][1]] - net.position[net.bonds[b][0]];
+      if (std::abs(d.x) > 0.5 * net.box.length.x) continue;
+      kept.push_back(net.bonds[b]), kept_when.push_back(when[b]), kept_seed.push_back(seed[b]);
+    }
+    net.bonds = std::move(kept), when = std::move(kept_when), seed = std::move(kept_seed);
+    net.box.periodic[0] = false;
+  }
 };
 
 }  // namespace
@@ -48,51 +63,92 @@ TEST(Crack, StraightZigzagCrackHasExactVelocityAndSurfaceRate) {
   EXPECT_NEAR(r.length_rate_mean / v, 5.0 / (std::sqrt(3.0) * 4.0), 0.02);
 }
 
-// A main crack that links up with the damage ahead of it only after that damage crossed the
-// steady window (as in a macro-branched CRN) has no tip points there; v comes from the damage
-// front, which moved at the crack speed.
-TEST(Crack, MainTipJumpingAcrossTheWindowIsFittedOnTheDamageFront) {
+namespace {
+
+// The broken midline bond nearest x.
+std::size_t midline_bond_near(const StraightCrack& c, double x) {
+  std::size_t best = 0;
+  double best_d = INFINITY;
+  for (std::size_t b = 0; b < c.when.size(); ++b)
+    if (c.when[b] != kIntact && std::abs(c.midpoint(b).x - x) < best_d) best = b, best_d = std::abs(c.midpoint(b).x - x);
+  return best;
+}
+
+}  // namespace
+
+// A crack whose link-up bond breaks only after the crack ahead of it has run (damage that ran
+// ahead of the tip and became the crack): the main tip follows that crack from when it broke.
+TEST(Crack, DamageAheadThatBecomesTheCrackIsTheTipFromWhenItBroke) {
   const double v = 1.1;
   StraightCrack c(60.0, v);
+  c.open_ends();
   const CrackReport straight = measure_crack(c.net, c.when, c.seed, 400.0, {});
-  ASSERT_FALSE(straight.v_from_damage_front);
-  // Hold back the first midline bond ahead of the window until the rest of the crack has broken.
-  std::size_t gap = 0;
-  double gap_x = INFINITY, last = 0.0;
-  for (std::size_t b = 0; b < c.when.size(); ++b) {
-    if (c.when[b] == kIntact) continue;
-    last = std::max(last, c.when[b]);
-    const double x = c.midpoint(b).x;
-    if (x > straight.window_x0 - 10.0 && x < gap_x) gap = b, gap_x = x;
+  double last = 0.0;
+  for (double t : c.when)
+    if (t != kIntact) last = std::max(last, t);
+  c.when[midline_bond_near(c, straight.window_x0 - 5.0)] = last + 50.0;
+  const CrackReport r = measure_crack(c.net, c.when, c.seed, 400.0, {});
+  EXPECT_FALSE(r.v_from_damage_front);
+  EXPECT_NEAR(r.v, v, 1e-9);
+  EXPECT_EQ(r.window_points, straight.window_points);
+  EXPECT_EQ(r.main_path_bonds, straight.main_path_bonds);
+  EXPECT_EQ(r.outcome, CrackOutcome::through);
+}
+
+// The demo's pattern (default CRN W 84, 3 Delta_G): the crack forks, a side branch leaves it, and
+// the crack runs on beyond one bond that never breaks. The main crack is the one that runs the
+// length of the strip; the side branch is its only branch.
+TEST(Crack, MainCrackCrossesAnIntactBondWhereASideBranchLeaves) {
+  const double v = 1.0;
+  StraightCrack c(60.0, v);
+  c.open_ends();
+  const std::size_t ligament = midline_bond_near(c, 200.0);
+  const double x_fork = c.midpoint(ligament).x;
+  c.when[ligament] = kIntact;
+  int side = 0;
+  for (std::size_t b = 0; b < c.net.bond_count(); ++b) {
+    const Vec2 m = c.midpoint(b);
+    const double dy = m.y - c.y_mid;
+    if (dy > 4.5 && dy < 25 && std::abs(m.x - (x_fork - 4 + dy)) < 3.5) c.when[b] = (x_fork - 60.0) / v + dy, ++side;
   }
-  ASSERT_LT(gap_x, straight.window_x0);
-  c.when[gap] = last + 50.0;
+  ASSERT_GT(side, 3);
+  const CrackReport r = measure_crack(c.net, c.when, c.seed, 400.0, {});
+  EXPECT_EQ(r.outcome, CrackOutcome::through);
+  EXPECT_FALSE(r.v_from_damage_front);
+  EXPECT_NEAR(r.v, v, 1e-9);
+  EXPECT_GT(r.tip_x_final, r.x_end - r.W / 4);
+  // All but the side branch and the last bond, which lies on the open rings of the right end only.
+  EXPECT_EQ(r.main_path_bonds, r.broken_total - side - 1);
+  ASSERT_GE(r.branches.size(), 1u);
+  EXPECT_EQ(r.branches[0].bonds, side);
+  EXPECT_FALSE(r.branches[0].reaches_end);
+}
+
+// Where the crack ahead is separated from the seed's by more than one intact bond, it is not the
+// main crack: the main tip stops at the gap, the crack ahead is a macro-branch, and v, which the
+// main tip cannot give, comes from the damage front.
+TEST(Crack, CrackBeyondAWiderGapIsABranchAndVComesFromTheDamageFront) {
+  const double v = 1.1;
+  StraightCrack c(60.0, v);
+  c.open_ends();
+  const CrackReport straight = measure_crack(c.net, c.when, c.seed, 400.0, {});
+  const std::size_t first = midline_bond_near(c, straight.window_x0 - 5.0);
+  c.when[first] = kIntact;
+  c.when[midline_bond_near(c, c.midpoint(first).x + 7.0)] = kIntact;
   const CrackReport r = measure_crack(c.net, c.when, c.seed, 400.0, {});
   EXPECT_TRUE(r.v_from_damage_front);
   EXPECT_NEAR(r.v, v, 1e-9);
   EXPECT_GE(r.window_points, 5);
-  EXPECT_EQ(r.outcome, CrackOutcome::through);
-  int main_tip_points = 0;  // the premise: the main tip has (almost) no points in the window
-  for (const TipPoint& p : r.tip) main_tip_points += p.x >= r.window_x0 && p.x <= r.window_x1;
-  EXPECT_LT(main_tip_points, 5);
+  EXPECT_LT(r.tip_x_final, straight.window_x0);
+  EXPECT_EQ(r.outcome, CrackOutcome::branched);
 }
 
 TEST(Crack, FreeEndedStripFollowsTheCrackFromItsFreeEnd) {
-  // As fracture runs cut it: the bonds closing the periodic x boundary removed, so the rings at
-  // the ends are open and the first seed bond belongs to no closed ring.
+  // As fracture runs cut it: the rings at the ends are open and the first seed bond belongs to no
+  // closed ring.
   StraightCrack c(60.0, 1.0);
-  Network& net = c.net;
-  std::vector<Bond> kept;
-  std::vector<double> when;
-  std::vector<std::uint8_t> seed;
-  for (std::size_t b = 0; b < net.bond_count(); ++b) {
-    const Vec2 d = net.position[net.bonds[b][1]] - net.position[net.bonds[b][0]];
-    if (std::abs(d.x) > 0.5 * net.box.length.x) continue;
-    kept.push_back(net.bonds[b]), when.push_back(c.when[b]), seed.push_back(c.seed[b]);
-  }
-  net.bonds = kept;
-  net.box.periodic[0] = false;
-  const CrackReport r = measure_crack(net, when, seed, 400.0, {});
+  c.open_ends();
+  const CrackReport r = measure_crack(c.net, c.when, c.seed, 400.0, {});
   EXPECT_NEAR(r.v, 1.0, 1e-9);
   // All but the last bond, which lies on the open rings of the right end only.
   EXPECT_GE(r.main_path_bonds, r.broken_total - 1);

@@ -1,6 +1,7 @@
 #pragma once
 // Crack measurements (docs/model.md, Crack measurements), computed from when each bond broke: the main-crack
-// tip x_tip(t) (the furthest broken bond connected to the seed), its steady velocity, the
+// tip x_tip(t) (the front of the path of broken bonds from the seed to the furthest one connected
+// to it, across single intact bonds where needed), its steady velocity, the
 // fracture-surface length L(t) = eps * (bonds broken since t = 0) and its smoothed rate, and the
 // branches off the main crack path. Everything is in reference (unstrained) coordinates.
 #include <cstdint>
