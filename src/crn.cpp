@@ -3,15 +3,9 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <chrono>
-#include <ctime>
 #include <cmath>
-#include <fstream>
 #include <numbers>
-#include <random>
-#include <sstream>
 
-#include "crnfrac/cpu_time.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/lattice.hpp"
 #include "crnfrac/relax.hpp"
@@ -78,7 +72,8 @@ void validate(const CrnOptions& o, const Model& model) {
     throw InputError(fmt::format("schedule.kT_final = {} must be below schedule.kT_randomise = {} (cooling)", s.kT_final, s.kT_randomise));
   if (s.cooling_stages < 1 || s.cooling_stages > 10000)
     throw InputError(fmt::format("schedule.cooling_stages = {}: must be in [1, 10000]", s.cooling_stages));
-  positive(o.global_relax_every, "relax.global_every");
+  positive(o.sweep_attempts, "relax.sweep_attempts");
+  per_atom(o.sweep_attempts, "relax.sweep_attempts");
   for (const FireOptions* f : {&o.local_fire, &o.global_fire}) {
     positive(f->force_tolerance, "relax force tolerance");
     if (f->max_steps < 1) throw InputError(fmt::format("relax max_steps = {}: must be >= 1", f->max_steps));
@@ -174,6 +169,15 @@ bool SwitchMonteCarlo::planar(const LocalTerms& terms, std::span<const Vec2> x) 
   return true;
 }
 
+// The first `count` atoms of a region lie in the zone (at positions x).
+bool SwitchMonteCarlo::inside(std::span<const Vec2> x, std::size_t count) const {
+  if (!zone_) return true;
+  const Box& box = net_.box();
+  for (std::size_t k = 0; k < count; ++k)
+    if (!zone_({wrap(x[k].x, box.length.x), wrap(x[k].y, box.length.y)})) return false;
+  return true;
+}
+
 double SwitchMonteCarlo::longest_bond(const LocalTerms& terms, std::span<const Vec2> x) const {
   double longest = 0.0;
   for (const auto& [i, j] : terms.bonds) longest = std::max(longest, norm(net_.box().minimum_image(x[j] - x[i])));
@@ -196,6 +200,12 @@ SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, 
   for (std::size_t k = before_.free_count; k < before_.atoms.size(); ++k) local_of_[before_.atoms[k]] = -1;
   x_before_.resize(before_.atoms.size());
   for (std::size_t k = 0; k < before_.atoms.size(); ++k) x_before_[k] = pos[before_.atoms[k]];
+  if (!inside(x_before_, before_.atoms.size())) {
+    for (std::int32_t g : free_) local_of_[g] = -1;
+    out.relaxed = false;
+    out.outside = true;
+    return out;
+  }
   const double e_before = local_energy(before_, x_before_, box, model_, {});
 
   const auto hexagons = [&] { return net_.histogram().size() > 6 ? net_.histogram()[6] : 0; };
@@ -211,6 +221,13 @@ SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, 
   collect_terms(after_);
   x_after_.resize(after_.atoms.size());
   for (std::size_t k = 0; k < after_.atoms.size(); ++k) x_after_[k] = pos[after_.atoms[k]];
+  if (!inside(x_after_, after_.atoms.size())) {
+    net_.undo();
+    for (std::int32_t g : after_.atoms) local_of_[g] = -1;
+    out.relaxed = false;
+    out.outside = true;
+    return out;
+  }
   // Start from b-c turned by 90 degrees about its midpoint, the way that brings c to a and b to d.
   const Vec2 half = 0.5 * box.minimum_image(x_after_[1] - x_after_[0]);
   const Vec2 mid = x_after_[0] + half;
@@ -240,10 +257,17 @@ SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, 
     out.accepted = false;
     out.crossing = true;
   }
+  if (out.accepted && !inside(x_after_, after_.free_count)) {
+    out.accepted = false;
+    out.outside = true;
+  }
   if (out.accepted) {
     auto& p = net_.positions();
-    for (std::size_t k = 0; k < after_.free_count; ++k)
+    for (std::size_t k = 0; k < after_.free_count; ++k) {
       p[after_.atoms[k]] = {wrap(x_after_[k].x, box.length.x), wrap(x_after_[k].y, box.length.y)};
+      moved_.push_back(after_.atoms[k]);
+    }
+    switches_.push_back(s);
   } else {
     net_.undo();
   }
@@ -280,361 +304,27 @@ double SwitchMonteCarlo::relax_globally() {
   return r.energy;
 }
 
+int SwitchMonteCarlo::relax_region(std::span<const std::int32_t> atoms) {
+  free_.assign(atoms.begin(), atoms.end());
+  for (std::size_t k = 0; k < free_.size(); ++k) local_of_[free_[k]] = static_cast<std::int32_t>(k);
+  LocalTerms& t = before_;
+  collect_terms(t);
+  for (std::int32_t g : t.atoms) local_of_[g] = -1;
+  auto& p = net_.positions();
+  x_before_.resize(t.atoms.size());
+  for (std::size_t k = 0; k < t.atoms.size(); ++k) x_before_[k] = p[t.atoms[k]];
+  if (!inside(x_before_, t.atoms.size())) return -1;
+  const FireResult r = fire_minimise(t, x_before_, net_.box(), model_, options_.global_fire);
+  if (!inside(x_before_, t.free_count)) return -1;
+  const Box& box = net_.box();
+  for (std::size_t k = 0; k < t.free_count; ++k) {
+    p[t.atoms[k]] = {wrap(x_before_[k].x, box.length.x), wrap(x_before_[k].y, box.length.y)};
+    moved_.push_back(t.atoms[k]);
+  }
+  return r.steps;
+}
+
 double SwitchMonteCarlo::energy() { return local_energy(all_terms(net_), net_.positions(), net_.box(), model_, {}); }
-
-// ---------------------------------------------------------------------------------------------
-// The schedule
-
-namespace {
-
-struct Stage {
-  double kT;
-  std::int64_t accept_target;  // stage ends at this many accepted switches (-1: no target)
-  std::int64_t attempt_limit;  // ... or at this many attempts
-};
-
-std::vector<Stage> stages(const CrnOptions& o, std::size_t n_atoms) {
-  const auto per_atom = [&](double x) { return static_cast<std::int64_t>(std::llround(x * static_cast<double>(n_atoms))); };
-  const CrnSchedule& s = o.schedule;
-  std::vector<Stage> out{{s.kT_randomise, per_atom(s.randomise_switches), per_atom(s.randomise_attempt_limit)}};
-  for (int k = 1; k <= s.cooling_stages; ++k)
-    out.push_back({s.kT_randomise * std::pow(s.kT_final / s.kT_randomise, static_cast<double>(k) / s.cooling_stages), -1,
-                   per_atom(s.stage_attempts)});
-  out.push_back({0.0, -1, per_atom(s.quench_attempts)});
-  return out;
-}
-
-// Everything the trajectory depends on besides the network: restored exactly by a checkpoint.
-struct Counters {
-  std::int64_t stage = 0, stage_attempts = 0, stage_accepts = 0;
-  std::int64_t attempts = 0, accepts = 0, since_global = 0, global_relaxations = 0;
-  std::int64_t relaxed = 0, gave_up = 0, crossing = 0, relax_steps = 0;
-  std::array<std::int64_t, 6> verdicts{};
-};
-
-// Option values that a resumed run must share with the run that wrote the checkpoint.
-std::string fingerprint(const CrnOptions& o, const Model& m) {
-  const CrnSchedule& s = o.schedule;
-  return fmt::format("{} {} {} {} {} {} {:a} {} {:a} {:a} {} {:a} {:a} {:a} {:a} {:a} {:a} {} {:a} {:a} {:a} {} {:a} {} | {:a} {:a} {:a} {:a}",
-                     o.width, o.length, o.seed, o.rules.min_ring, o.rules.max_ring, o.local_radius,
-                     o.local_fire.force_tolerance, o.local_fire.max_steps, o.local_fire.k_soft, o.global_relax_every,
-                     o.global_fire.max_steps, o.global_fire.force_tolerance, o.final_force_tolerance, s.kT_randomise,
-                     s.randomise_switches, s.randomise_attempt_limit, s.kT_final, s.cooling_stages, s.stage_attempts,
-                     s.quench_attempts, o.local_fire.dt_max, s.long_bond_rounds, s.long_bond_length, s.long_bond_keep_hexagons, m.a, m.k_r, m.k_theta, m.cos_theta0);
-}
-
-constexpr const char* kCheckpointMagic = "crnfrac-www-checkpoint-1";
-
-template <typename T>
-void put(std::ostream& out, const T& value) { out.write(reinterpret_cast<const char*>(&value), sizeof(T)); }
-template <typename T>
-void get(std::istream& in, T& value) { in.read(reinterpret_cast<char*>(&value), sizeof(T)); }
-
-void write_checkpoint(const std::string& path, const std::string& print, const SwitchNetwork& net,
-                      const std::mt19937_64& rng, const Counters& counters) {
-  const std::string tmp = temporary_name(path);
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(fmt::format("{}: cannot write checkpoint", path));
-    std::ostringstream rng_state;
-    rng_state << rng;
-    for (const std::string& text : {std::string(kCheckpointMagic), print, rng_state.str()}) {
-      put(out, static_cast<std::uint64_t>(text.size()));
-      out.write(text.data(), static_cast<std::streamsize>(text.size()));
-    }
-    put(out, counters);
-    put(out, net.box());
-    put(out, static_cast<std::uint64_t>(net.atom_count()));
-    out.write(reinterpret_cast<const char*>(net.positions().data()), static_cast<std::streamsize>(net.atom_count() * sizeof(Vec2)));
-    out.write(reinterpret_cast<const char*>(net.all_neighbours().data()),
-              static_cast<std::streamsize>(net.atom_count() * sizeof(std::array<std::int32_t, 3>)));
-    if (!out.flush()) throw InputError(fmt::format("{}: cannot write checkpoint", path));
-  }
-  commit_temporary(tmp, path);
-}
-
-SwitchNetwork read_checkpoint(const std::string& path, const std::string& print, std::mt19937_64& rng, Counters& counters) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(fmt::format("{}: cannot open checkpoint for --resume", path));
-  auto text = [&] {
-    std::uint64_t size = 0;
-    get(in, size);
-    if (!in || size > (1u << 20)) throw InputError(fmt::format("{}: not a crnfrac generate checkpoint", path));
-    std::string s(size, '\0');
-    in.read(s.data(), static_cast<std::streamsize>(size));
-    return s;
-  };
-  if (text() != kCheckpointMagic) throw InputError(fmt::format("{}: not a crnfrac generate checkpoint", path));
-  if (text() != print) throw InputError(fmt::format("{}: checkpoint was written with different options or seed", path));
-  std::istringstream rng_state(text());
-  rng_state >> rng;
-  get(in, counters);
-  Box box;
-  get(in, box);
-  std::uint64_t n = 0;
-  get(in, n);
-  if (!in || n > (1u << 28)) throw InputError(fmt::format("{}: truncated checkpoint", path));
-  std::vector<Vec2> positions(n);
-  std::vector<std::array<std::int32_t, 3>> neighbours(n);
-  in.read(reinterpret_cast<char*>(positions.data()), static_cast<std::streamsize>(n * sizeof(Vec2)));
-  in.read(reinterpret_cast<char*>(neighbours.data()), static_cast<std::streamsize>(n * sizeof(neighbours[0])));
-  if (!in) throw InputError(fmt::format("{}: truncated checkpoint", path));
-  return SwitchNetwork(box, std::move(positions), std::move(neighbours));
-}
-
-// Wall and CPU time since the start of this session (CPU too: the machine may be shared).
-struct Clocks {
-  std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now();
-  double cpu_start = process_cpu_seconds();
-  double seconds() const { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); }
-  double cpu_seconds() const { return process_cpu_seconds() - cpu_start; }
-};
-
-// The Monte Carlo part of one generation: the network, its mover, the plan and the counters.
-struct Generation {
-  Clocks clocks;
-  const CrnOptions& options;
-  const CrnRun& run;
-  const std::string print;
-  std::mt19937_64 rng;
-  Counters k;
-  SwitchNetwork net;
-  std::vector<Stage> plan;
-  SwitchMonteCarlo mc;
-  double energy = 0.0;      // for progress lines only
-  double global_cpu = 0.0;  // CPU time of the periodic global relaxations (this session)
-  std::int64_t window_attempts = 0, window_accepts = 0;
-
-  Generation(const CrnOptions& o, const Model& model, const CrnRun& r)
-      : options(o), run(r), print(fingerprint(o, model)), rng(o.seed),
-        net(r.resume ? read_checkpoint(r.checkpoint, print, rng, k)
-                     : SwitchNetwork(make_honeycomb({.width = o.width, .length = o.length, .periodic_y = true, .a = model.a}))),
-        plan(stages(o, net.atom_count())), mc(net, model, o), energy(mc.energy()) {}
-
-  std::int64_t atoms() const { return static_cast<std::int64_t>(net.atom_count()); }
-  void report();
-  void anneal();
-  void relax_if_due();
-};
-
-// One progress line: stage, acceptance, energy, ring fractions, time and an ETA from the plan.
-void Generation::report() {
-  if (!run.progress) return;
-  const auto& h = net.histogram();
-  auto p = [&](std::size_t size) { return size < h.size() ? static_cast<double>(h[size]) / net.ring_count() : 0.0; };
-  // Planned attempts: the randomisation estimated from its acceptance so far.
-  double planned = 0.0, done = 0.0;
-  for (std::size_t s = 0; s < plan.size(); ++s) {
-    double len = static_cast<double>(plan[s].attempt_limit);
-    if (plan[s].accept_target >= 0 && k.accepts > 0 && s == 0)
-      len = std::min(len, plan[s].accept_target * static_cast<double>(std::max<std::int64_t>(k.attempts, 1)) /
-                              static_cast<double>(std::max<std::int64_t>(k.stage == 0 ? k.stage_accepts : k.accepts, 1)));
-    planned += len;
-    if (static_cast<std::int64_t>(s) < k.stage) done += len;
-  }
-  done += static_cast<double>(k.stage_attempts);
-  const double t = clocks.seconds(), eta = done > 0.0 ? t * (planned - done) / done : 0.0;
-  run.progress(fmt::format("generate: stage {}/{} kT {:.4f} | attempts {} accepted {} ({:.1f}% now) | E/atom {:.5f} | "
-                           "P4 {:.3f} P5 {:.3f} P6 {:.3f} P7 {:.3f} P8 {:.3f} | {:.0f} s, ETA {:.0f} s",
-                           std::min<std::size_t>(k.stage + 1, plan.size()), plan.size(),
-                           plan[std::min<std::size_t>(k.stage, plan.size() - 1)].kT, k.attempts,
-                           k.accepts, window_attempts ? 100.0 * window_accepts / window_attempts : 0.0, energy / atoms(),
-                           p(4), p(5), p(6), p(7), p(8), t, std::max(eta, 0.0)));
-  window_attempts = window_accepts = 0;
-}
-
-// The periodic global relaxation, every global_every x N accepted switches.
-void Generation::relax_if_due() {
-  const auto every = std::max<std::int64_t>(1, std::llround(options.global_relax_every * static_cast<double>(atoms())));
-  if (++k.since_global < every) return;
-  const double before = process_cpu_seconds();
-  energy = mc.relax_globally();
-  global_cpu += process_cpu_seconds() - before;
-  k.since_global = 0;
-  ++k.global_relaxations;
-}
-
-// Randomisation, cooling and T = 0 quench: the Metropolis stages of the plan, with progress
-// lines and checkpoints on wall-time intervals.
-void Generation::anneal() {
-  const auto n = static_cast<std::uint64_t>(atoms());
-  double next_progress = run.progress_seconds, next_checkpoint = run.checkpoint_seconds;
-  for (; k.stage < static_cast<std::int64_t>(plan.size()); ++k.stage, k.stage_attempts = k.stage_accepts = 0) {
-    const Stage& st = plan[k.stage];
-    while (k.stage_attempts < st.attempt_limit && (st.accept_target < 0 || k.stage_accepts < st.accept_target)) {
-      const std::uint64_t pick = rng(), draw = rng();
-      const auto atom = static_cast<std::int32_t>(((pick >> 32) * n) >> 32);
-      const int slot = static_cast<int>((pick & 0xffff) % 3);
-      const bool left = ((pick >> 16) & 1) != 0;
-      const double u = static_cast<double>((draw >> 11) + 1) * 0x1.0p-53;
-      const SwitchAttempt a = mc.attempt(atom, slot, left, st.kT, u);
-      ++k.attempts;
-      ++k.stage_attempts;
-      ++window_attempts;
-      ++k.verdicts[static_cast<std::size_t>(a.verdict)];
-      k.relaxed += a.relaxed;
-      k.gave_up += a.gave_up;
-      k.crossing += a.crossing;
-      k.relax_steps += a.steps;
-      if (a.accepted) {
-        ++k.accepts;
-        ++k.stage_accepts;
-        ++window_accepts;
-        energy += a.delta_energy;
-        relax_if_due();
-      }
-      if ((k.attempts & 255) == 0) {
-        const double t = clocks.seconds();
-        if (t >= next_progress) {
-          report();
-          next_progress = t + run.progress_seconds;
-        }
-        if (!run.checkpoint.empty() && t >= next_checkpoint) {
-          write_checkpoint(run.checkpoint, print, net, rng, k);
-          next_checkpoint = t + run.checkpoint_seconds;
-        }
-      }
-    }
-  }
-  report();
-}
-
-struct LongBondPass {
-  std::int64_t rounds = 0, targets = 0, attempts = 0, accepted = 0, lengthened = 0, more_hexagons = 0;
-  double longest_before = 0.0;  // longest bond / a when the pass began
-};
-
-// Bonds i < j of the network longer than `length`, longest first (ties by atom ids).
-std::vector<std::pair<double, std::array<std::int32_t, 2>>> long_bonds(const SwitchNetwork& net, double length) {
-  std::vector<std::pair<double, std::array<std::int32_t, 2>>> out;
-  const auto n = static_cast<std::int32_t>(net.atom_count());
-  for (std::int32_t i = 0; i < n; ++i)
-    for (std::int32_t j : net.neighbours(i))
-      if (i < j)
-        if (const double r = norm(net.box().minimum_image(net.positions()[j] - net.positions()[i])); r > length)
-          out.push_back({r, {i, j}});
-  std::sort(out.begin(), out.end(), [](const auto& p, const auto& q) { return p.first != q.first ? p.first > q.first : p.second < q.second; });
-  return out;
-}
-
-// Bond i-j first, then the 4 bonds that share an atom with it, then the 8 bonds one further
-// out: each once, as (atom, neighbour), in a fixed order.
-std::vector<std::pair<std::int32_t, std::int32_t>> nearby_bonds(const SwitchNetwork& net, std::int32_t i, std::int32_t j) {
-  std::vector<std::pair<std::int32_t, std::int32_t>> bonds{{i, j}};
-  auto known = [&](std::int32_t u, std::int32_t v) {
-    return std::any_of(bonds.begin(), bonds.end(), [&](const auto& b) { return (b.first == u && b.second == v) || (b.first == v && b.second == u); });
-  };
-  for (std::size_t shell = 0, begin = 0; shell < 2; ++shell) {
-    const std::size_t end = bonds.size();
-    for (std::size_t k = begin; k < end; ++k)
-      for (std::int32_t atom : {bonds[k].first, bonds[k].second})
-        for (std::int32_t other : net.neighbours(atom))
-          if (!known(atom, other)) bonds.push_back({atom, other});
-    begin = end;
-  }
-  return bonds;
-}
-
-// The targeted T = 0 pass (CrnSchedule::long_bond_rounds): for each long bond, longest first,
-// the switches of the bond and of the 12 bonds within two bonds of it (both trans pairs) are tried in a
-// fixed order until one lowers the energy and shortens the longest bond of its region.
-// Deterministic (no random numbers), so a resumed run repeats it exactly.
-LongBondPass shorten_long_bonds(SwitchNetwork& net, SwitchMonteCarlo& mc, const CrnOptions& o, double a) {
-  LongBondPass pass;
-  const double length = o.schedule.long_bond_length * a;
-  const Acceptance acceptance = o.schedule.long_bond_keep_hexagons ? Acceptance::shortening_keeping_hexagons : Acceptance::shortening;
-  for (; pass.rounds < o.schedule.long_bond_rounds; ++pass.rounds) {
-    mc.relax_globally();
-    const auto targets = long_bonds(net, length);
-    if (pass.rounds == 0) pass.longest_before = targets.empty() ? 0.0 : targets.front().first / a;
-    std::int64_t accepted = 0;
-    for (const auto& [r0, bond] : targets) {
-      const auto [i, j] = bond;
-      const int slot = net.slot_of(i, j);
-      if (slot < 0 || norm(net.box().minimum_image(net.positions()[j] - net.positions()[i])) <= length) continue;
-      ++pass.targets;
-      const auto candidates = nearby_bonds(net, i, j);
-      for (const auto& [u, v] : candidates) {
-        bool done = false;
-        for (bool left : {true, false}) {
-          const SwitchAttempt t = mc.attempt(u, net.slot_of(u, v), left, 0.0, 1.0, acceptance);
-          pass.attempts += t.relaxed;
-          pass.more_hexagons += t.more_hexagons;
-          pass.lengthened += t.lengthened;
-          if ((done = t.accepted)) break;
-        }
-        if (done) {
-          ++accepted;
-          break;
-        }
-      }
-    }
-    pass.accepted += accepted;
-    if (accepted == 0) break;
-  }
-  return pass;
-}
-
-double longest_bond_over_a(const Network& net, double a) {
-  double longest = 0.0;
-  for (const Bond& b : net.bonds) longest = std::max(longest, norm(net.box.minimum_image(net.position[b[1]] - net.position[b[0]])));
-  return longest / a;
-}
-
-Parameters figures(const Counters& k, const LongBondPass& pass, const RelaxResult& final_relax, const Network& torus, double a) {
-  const char* verdict_names[6] = {"ok", "small_ring", "large_ring", "duplicate_bond", "adjacent_far_rings", "degenerate"};
-  Parameters f;
-  f["attempts"] = k.attempts;
-  f["accepted"] = k.accepts;
-  for (std::size_t v = 1; v < 6; ++v) f[fmt::format("rejected_{}", verdict_names[v])] = k.verdicts[v];
-  f["relaxed_attempts"] = k.relaxed;
-  f["rejected_early"] = k.gave_up;
-  f["rejected_crossing"] = k.crossing;
-  f["mean_local_relax_steps"] = k.relaxed ? static_cast<double>(k.relax_steps) / k.relaxed : 0.0;
-  f["global_relaxations"] = k.global_relaxations;
-  f["long_bond_pass_rounds"] = pass.rounds;
-  f["long_bond_pass_targets"] = pass.targets;
-  f["long_bond_pass_attempts"] = pass.attempts;
-  f["long_bond_pass_accepted"] = pass.accepted;
-  f["long_bond_pass_rejected_lengthened"] = pass.lengthened;
-  f["long_bond_pass_rejected_more_hexagons"] = pass.more_hexagons;
-  f["longest_bond_before_pass"] = pass.longest_before;
-  f["longest_bond"] = longest_bond_over_a(torus, a);
-  f["final_relax_steps"] = std::int64_t{final_relax.steps};
-  f["final_relax_converged"] = std::int64_t{final_relax.converged};
-  f["final_max_force"] = final_relax.max_force;
-  return f;
-}
-
-}  // namespace
-
-CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnRun& run) {
-  validate(options, model);
-  Generation g(options, model, run);
-  g.anneal();
-  const double mc_seconds = g.clocks.seconds(), mc_cpu_seconds = g.clocks.cpu_seconds();
-  const LongBondPass pass = shorten_long_bonds(g.net, g.mc, options, model.a);
-  if (run.progress && options.schedule.long_bond_rounds > 0)
-    run.progress(fmt::format("generate: long-bond pass: {} rounds, {} targets, {} of {} switches kept (longest bond {:.4f} a before)",
-                             pass.rounds, pass.targets, pass.accepted, pass.attempts, pass.longest_before));
-
-  // Closing relaxation: positions at fixed box, then positions and box to zero stress.
-  if (run.progress) run.progress("generate: Monte Carlo done; relaxing the network and its box to zero stress");
-  g.mc.relax_globally();
-  CrnResult result;
-  result.torus = g.net.network();
-  const RelaxResult final_relax = relax(result.torus, derive_angles(result.torus), model,
-                                        {.force_tolerance = options.final_force_tolerance, .relax_box = true});
-  for (Vec2& x : result.torus.position)
-    x = {wrap(x.x, result.torus.box.length.x), wrap(x.y, result.torus.box.length.y)};
-  result.figures = figures(g.k, pass, final_relax, result.torus, model.a);
-  result.mc_seconds = mc_seconds;
-  result.mc_cpu_seconds = mc_cpu_seconds;
-  result.global_relax_cpu_seconds = g.global_cpu;
-  result.seconds = g.clocks.seconds();
-  result.cpu_seconds = g.clocks.cpu_seconds();
-  return result;
-}
 
 // ---------------------------------------------------------------------------------------------
 // Torus -> fracture strip

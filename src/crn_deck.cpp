@@ -51,7 +51,7 @@ void read_crn_deck(const std::string& path, CrnOptions& o, Model& m) {
         {"local_force_tolerance", real(o.local_fire.force_tolerance)},
         {"local_max_steps", integer(o.local_fire.max_steps)},
         {"reject_stiffness", real(o.local_fire.k_soft)},
-        {"global_every", real(o.global_relax_every)},
+        {"sweep_attempts", real(o.sweep_attempts)},
         {"global_force_tolerance", real(o.global_fire.force_tolerance)},
         {"global_max_steps", integer(o.global_fire.max_steps)},
         {"final_force_tolerance", real(o.final_force_tolerance)}}},

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -73,7 +74,8 @@ RelaxedState relax_deformed(const Network& reference, const std::vector<Angle>& 
 
 }  // namespace
 
-ElasticConstants measure_elastic(const Network& sample, const Model& model, double strain) {
+ElasticConstants measure_elastic(const Network& sample, const Model& model, double strain, MPI_Comm comm,
+                                 const std::function<void(const std::string&)>& progress) {
   if (!(sample.box.periodic[0] && sample.box.periodic[1]))
     throw InputError("elastic constants need a sample periodic in x and y (a torus)");
   if (!(strain > 0.0 && strain < 0.1))
@@ -86,19 +88,35 @@ ElasticConstants measure_elastic(const Network& sample, const Model& model, doub
   if (!r0.converged)
     throw std::runtime_error(fmt::format("elastic: zero-stress relaxation did not converge (max force {:g})", r0.max_force));
 
-  // Central difference of the relaxed stress in each deformation, divided by 2 * strain.
-  auto slope = [&](double xx, double xy, double yy) {
-    const Stress p = relax_deformed(reference, angles, model, {1.0 + strain * xx, strain * xy, 1.0 + strain * yy}).stress;
-    const Stress m = relax_deformed(reference, angles, model, {1.0 - strain * xx, -strain * xy, 1.0 - strain * yy}).stress;
+  // Strain directions: isotropic (e_xx = e_yy = e: mean stress = 2 B e), pure shear
+  // (e_xx = -e_yy = e: sigma_xx - sigma_yy = 4 mu e), simple shear (x += gamma y: sigma_xy =
+  // mu gamma), uniaxial x and y; each at +strain and -strain. Relaxation j runs on rank j % size;
+  // the sum over ranks adds zeros to each value, so it is exact.
+  constexpr int kDirections = 5;
+  constexpr double kDirection[kDirections][3] = {{1, 0, 1}, {1, 0, -1}, {0, 1, 0}, {1, 0, 0}, {0, 0, 1}};
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(comm, &rank);
+  MPI_Comm_size(comm, &ranks);
+  std::array<double, 3 * 2 * kDirections> stresses{};
+  for (int j = rank; j < 2 * kDirections; j += ranks) {
+    const double* d = kDirection[j / 2];
+    const double sign = j % 2 == 0 ? 1.0 : -1.0;
+    const Stress s = relax_deformed(reference, angles, model, {1.0 + sign * strain * d[0], sign * strain * d[1], 1.0 + sign * strain * d[2]}).stress;
+    stresses[3 * j] = s.xx;
+    stresses[3 * j + 1] = s.yy;
+    stresses[3 * j + 2] = s.xy;
+    if (rank == 0 && progress) progress(fmt::format("elastic: strained relaxation {} of {} done ({} ranks)", j + 1, 2 * kDirections, ranks));
+  }
+  MPI_Allreduce(MPI_IN_PLACE, stresses.data(), static_cast<int>(stresses.size()), MPI_DOUBLE, MPI_SUM, comm);
+  // Central difference of the relaxed stress in each direction, divided by 2 * strain.
+  auto slope = [&](int direction) {
+    const double* p = &stresses[6 * direction];
+    const double* m = p + 3;
     const double h = 2.0 * strain;
-    return Stress{(p.xx - m.xx) / h, (p.yy - m.yy) / h, (p.xy - m.xy) / h};
+    return Stress{(p[0] - m[0]) / h, (p[1] - m[1]) / h, (p[2] - m[2]) / h};
   };
   ElasticConstants c;
-  const Stress iso = slope(1, 0, 1);     // e_xx = e_yy = e: mean stress = 2 B e
-  const Stress pure = slope(1, 0, -1);   // e_xx = -e_yy = e: sigma_xx - sigma_yy = 4 mu e
-  const Stress simple = slope(0, 1, 0);  // x += gamma y: sigma_xy = mu gamma
-  const Stress uni_x = slope(1, 0, 0);
-  const Stress uni_y = slope(0, 0, 1);
+  const Stress iso = slope(0), pure = slope(1), simple = slope(2), uni_x = slope(3), uni_y = slope(4);
   c.B = 0.25 * (iso.xx + iso.yy);
   c.mu = 0.25 * (pure.xx - pure.yy);
   c.mu_simple = simple.xy;

@@ -360,7 +360,7 @@ TEST(Options, BuiltInDefaultsAreTheDefaultDeck) {
   EXPECT_EQ(o.rules.max_ring, built_in.rules.max_ring);
   EXPECT_EQ(o.local_radius, built_in.local_radius);
   EXPECT_EQ(o.local_fire.k_soft, built_in.local_fire.k_soft);
-  EXPECT_EQ(o.global_relax_every, built_in.global_relax_every);
+  EXPECT_EQ(o.sweep_attempts, built_in.sweep_attempts);
   for (auto [x, y] : {std::pair{a.kT_randomise, b.kT_randomise}, {a.randomise_switches, b.randomise_switches},
                       {a.randomise_attempt_limit, b.randomise_attempt_limit}, {a.kT_final, b.kT_final},
                       {a.stage_attempts, b.stage_attempts}, {a.quench_attempts, b.quench_attempts},

@@ -1,10 +1,14 @@
 #pragma once
 // 2D Wooten-Winer-Weaire continuous random networks: Stone-Wales bond switching on a honeycomb
 // torus with local relaxation, Metropolis acceptance and an annealing schedule (docs/crn.md,
-// Algorithm). Serial and deterministic: same options and seed, same network.
+// Algorithm). Sweeps over a fixed tiling (crn_tiling.hpp) whose same-coloured tiles switch
+// independently, so ranks share the work and the network is bitwise the same at any rank count.
 #include <cstdint>
 #include <functional>
 #include <string>
+#include <utility>
+
+#include <mpi.h>
 
 #include "crnfrac/bond_switch.hpp"
 #include "crnfrac/local_relax.hpp"
@@ -38,8 +42,8 @@ struct CrnOptions {
   SwitchRules rules{.min_ring = 5, .max_ring = 7};
   int local_radius = 5;           // free atoms: within this many bonds of the switched bond
   FireOptions local_fire{.force_tolerance = 1e-3, .max_steps = 2000};
-  double global_relax_every = 0.1;  // accepted switches per atom between fixed-box global relaxations
-  FireOptions global_fire{.force_tolerance = 1e-5, .max_steps = 20000};
+  double sweep_attempts = 0.5;  // attempted switches per atom per sweep; each tile relaxes after its share
+  FireOptions global_fire{.force_tolerance = 1e-5, .max_steps = 20000};  // tile and closing fixed-box relaxations
   double final_force_tolerance = 1e-8;  // closing relaxation with the box, to zero stress
   CrnSchedule schedule;
 };
@@ -52,14 +56,15 @@ struct CrnRun {
   double checkpoint_seconds = 300.0; // wall time between checkpoints
   bool resume = false;               // continue from `checkpoint`
   double progress_seconds = 10.0;    // wall time between progress lines
-  std::function<void(const std::string&)> progress;  // receives progress lines; may be empty
+  std::function<void(const std::string&)> progress;  // receives progress lines (rank 0); may be empty
+  MPI_Comm comm = MPI_COMM_SELF;     // ranks that share the tiles (collective over it); rank 0 writes checkpoints
 };
 
 struct CrnResult {
   Network torus;         // relaxed with its box at zero stress
   Parameters figures;    // counters, for /parameters (no timings: the file must not depend on them)
   double mc_seconds = 0.0, mc_cpu_seconds = 0.0;  // Monte Carlo part: wall and CPU time
-  double global_relax_cpu_seconds = 0.0;          // of which periodic global relaxations
+  double tile_relax_cpu_seconds = 0.0;            // of which tile relaxations (this rank)
   double seconds = 0.0, cpu_seconds = 0.0;        // including the final relaxation
 };
 
@@ -77,6 +82,7 @@ struct SwitchAttempt {
   double delta_energy = 0.0; // relaxed local energy change (when relaxed and not given up)
   bool lengthened = false;   // rejected: the region's longest bond did not get shorter (shortening only)
   bool more_hexagons = false;  // rejected before relaxing: the switch adds 6-rings (keeping hexagons only)
+  bool outside = false;      // rejected: the region reaches (or relaxed into) atoms outside the zone
   int steps = 0;
 };
 
@@ -92,9 +98,19 @@ public:
                         Acceptance acceptance = Acceptance::metropolis);
   // FIRE on every atom at fixed box; returns the total energy.
   double relax_globally();
+  // FIRE (global_fire) on `atoms` with the atoms their terms reach held fixed; returns the steps,
+  // or -1 (nothing moved) if the region is not inside the zone.
+  int relax_region(std::span<const std::int32_t> atoms);
   double energy();  // total energy of the current network
+  // Switches and relaxations may read and move only atoms at positions where `zone` is true
+  // (a tile's zone); an empty function: anywhere.
+  void restrict_to(std::function<bool(Vec2)> zone) { zone_ = std::move(zone); }
+  // The accepted switches and the atoms moved since the last call (for the other ranks).
+  std::vector<Switch> take_switches() { return std::exchange(switches_, {}); }
+  std::vector<std::int32_t> take_moved() { return std::exchange(moved_, {}); }
 
 private:
+  bool inside(std::span<const Vec2> x, std::size_t count) const;
   void collect_free(std::int32_t b, std::int32_t c);
   void collect_terms(LocalTerms& terms);
   std::int32_t local_id(LocalTerms& terms, std::int32_t atom);
@@ -108,6 +124,9 @@ private:
   std::vector<std::int32_t> free_;
   LocalTerms before_, after_;
   std::vector<Vec2> x_before_, x_after_;
+  std::function<bool(Vec2)> zone_;
+  std::vector<Switch> switches_;
+  std::vector<std::int32_t> moved_;
 };
 
 // The fracture strip from a torus: removes the bonds crossing the horizontal line where the

@@ -1,6 +1,11 @@
 #pragma once
 // Elastic constants and sound speeds: measured on any periodic network by relaxed small strains,
 // and in closed form for the honeycomb (docs/model.md, Elastic constants and the Rayleigh speed).
+#include <mpi.h>
+
+#include <functional>
+#include <string>
+
 #include "crnfrac/forces.hpp"
 #include "crnfrac/relax.hpp"
 
@@ -28,8 +33,11 @@ ElasticConstants honeycomb_elastic(const Model& model);
 // Relaxes a copy of `net` (periodic in x and y) with box and tilt to zero stress, then takes
 // central differences of the relaxed stress under +-strain isotropic, pure-shear, simple-shear
 // and uniaxial deformations (docs/statics.md). c_t uses the pure-shear mu. Throws InputError
-// if the box is not periodic in both axes or strain is outside (0, 0.1).
-ElasticConstants measure_elastic(const Network& net, const Model& model, double strain = 1e-4);
+// if the box is not periodic in both axes or strain is outside (0, 0.1). Collective over comm:
+// the ten strained relaxations are dealt round-robin to its ranks (each one serial), so the
+// result is bitwise the same at any rank count; `progress` (rank 0) hears of each one done.
+ElasticConstants measure_elastic(const Network& net, const Model& model, double strain = 1e-4, MPI_Comm comm = MPI_COMM_SELF,
+                                 const std::function<void(const std::string&)>& progress = {});
 
 // Incremental (small-on-large) moduli of a pre-deformed network, the current configuration as
 // reference (docs/statics.md "Strained Rayleigh speed"): increments of the nominal stress

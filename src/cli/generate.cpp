@@ -3,9 +3,11 @@
 
 #include "cli/commands.hpp"
 #include "cli/common.hpp"
+#include "crnfrac/cpu_time.hpp"
 #include "crnfrac/crn.hpp"
 #include "crnfrac/elastic.hpp"
 #include "crnfrac/error.hpp"
+#include "crnfrac/parallel.hpp"
 #include "crnfrac/rings.hpp"
 #include "crnfrac/sample_io.hpp"
 
@@ -55,7 +57,7 @@ Parameters describe(const CrnOptions& o, const Model& m, const std::string& deck
           {"local_radius", std::int64_t{o.local_radius}},
           {"local_force_tolerance", o.local_fire.force_tolerance},
           {"reject_stiffness", o.local_fire.k_soft},
-          {"global_every", o.global_relax_every},
+          {"sweep_attempts", o.sweep_attempts},
           {"kT_randomise", s.kT_randomise},
           {"randomise_switches", s.randomise_switches},
           {"randomise_attempt_limit", s.randomise_attempt_limit},
@@ -120,16 +122,25 @@ void add_generate(CLI::App& app) {
     run.progress_seconds = opt->progress_seconds;
     if (!opt->quiet) run.progress = [](const std::string& line) { fmt::print(stderr, "{}\n", line); };
 
-    // Generation is serial on rank 0 (the result cannot depend on the rank count); others wait.
+    // Every rank takes part (the tiles are shared out; the network is the same at any rank
+    // count); rank 0 measures the rings and writes the file.
+    run.comm = MPI_COMM_WORLD;
+    CrnResult result = generate_crn(options, model, run);
+    std::optional<ElasticConstants> elastic;
+    const double elastic_start = MPI_Wtime(), elastic_cpu_start = process_cpu_seconds();
+    if (opt->elastic) {
+      if (run.progress && is_root())
+        run.progress(fmt::format("generate: measuring the elastic constants of the torus (B, mu, c_R) on {} ranks", mpi_size()));
+      elastic = measure_elastic(result.torus, model, 1e-4, MPI_COMM_WORLD, is_root() ? run.progress : nullptr);
+    }
+    const double elastic_seconds = MPI_Wtime() - elastic_start, elastic_cpu = process_cpu_seconds() - elastic_cpu_start;
     on_root([&] {
-      CrnResult result = generate_crn(options, model, run);
       Parameters params = describe(options, model, opt->deck);
       params.insert(result.figures.begin(), result.figures.end());
       const RingStatistics quality = ring_statistics(result.torus, model);
       add_quality(params, quality);
-      if (opt->elastic) {
-        if (run.progress) run.progress("generate: measuring the elastic constants of the torus (B, mu, c_R)");
-        const ElasticConstants c = measure_elastic(result.torus, model);
+      if (elastic) {
+        const ElasticConstants& c = *elastic;
         params["B"] = c.B;
         params["mu"] = c.mu;
         params["mu_simple"] = c.mu_simple;
@@ -150,13 +161,10 @@ void add_generate(CLI::App& app) {
                  out.box.length.y, quality.fraction(5), quality.fraction(6), quality.fraction(7),
                  quality.rms_angle_deviation_deg);
       const auto attempts = std::get<std::int64_t>(params["attempts"]);
-      const double local_cpu = result.mc_cpu_seconds - result.global_relax_cpu_seconds;
-      fmt::print(stderr, "timing: monte carlo {:.1f} s wall, {:.1f} s cpu ({:.1f} s in global relaxations), {} attempts, "
-                 "{:.0f} attempts/s wall, {:.1f} us/attempt cpu ({:.1f} without global relaxations); "
-                 "generation {:.1f} s wall, {:.1f} s cpu\n", result.mc_seconds, result.mc_cpu_seconds,
-                 result.global_relax_cpu_seconds, attempts, attempts / std::max(result.mc_seconds, 1e-9),
-                 1e6 * result.mc_cpu_seconds / std::max<double>(attempts, 1),
-                 1e6 * local_cpu / std::max<double>(attempts, 1), result.seconds, result.cpu_seconds);
+      fmt::print(stderr, "timing (rank 0 of {}): monte carlo {:.1f} s wall, {:.1f} s cpu ({:.1f} s in tile relaxations), {} attempts, "
+                 "{:.0f} attempts/s wall; generation {:.1f} s wall, {:.1f} s cpu; elastic constants {:.1f} s wall, {:.1f} s cpu\n",
+                 mpi_size(), result.mc_seconds, result.mc_cpu_seconds, result.tile_relax_cpu_seconds, attempts,
+                 attempts / std::max(result.mc_seconds, 1e-9), result.seconds, result.cpu_seconds, elastic_seconds, elastic_cpu);
     });
   });
 }
