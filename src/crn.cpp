@@ -82,8 +82,9 @@ void validate(const CrnOptions& o, const Model& model) {
   positive(o.final_force_tolerance, "relax.final_force_tolerance");
   if (s.long_bond_rounds < 0 || s.long_bond_rounds > 1000)
     throw InputError(fmt::format("schedule.long_bond_rounds = {}: must be in [0, 1000] (0: no long-bond pass)", s.long_bond_rounds));
-  if (s.long_bond_keep_hexagons < 0 || s.long_bond_keep_hexagons > 1)
-    throw InputError(fmt::format("schedule.long_bond_keep_hexagons = {}: must be 0 or 1", s.long_bond_keep_hexagons));
+  if (s.long_bond_keep_hexagons < 0 || s.long_bond_keep_hexagons > 2)
+    throw InputError(fmt::format("schedule.long_bond_keep_hexagons = {}: must be 0, 1 or 2 (0: any switch; 1: none that adds "
+                                 "6-rings; 2: those first)", s.long_bond_keep_hexagons));
   if (!(s.long_bond_length >= 1.0 && s.long_bond_length < model.break_ratio))
     throw InputError(fmt::format("schedule.long_bond_length = {}: must be in [1, break_ratio = {}) bond lengths a",
                                  s.long_bond_length, model.break_ratio));

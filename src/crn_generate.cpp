@@ -367,25 +367,29 @@ void Generation::anneal() {
 // one lowers the energy and shortens the longest bond of its region; then the tile relaxes if
 // anything changed. No random numbers.
 Tally Generation::shorten_in_tile(std::span<const std::int32_t> members, double length) {
-  const Acceptance acceptance =
-      options.schedule.long_bond_keep_hexagons ? Acceptance::shortening_keeping_hexagons : Acceptance::shortening;
+  // keep_hexagons 1: only switches that add no 6-ring; 2: those first, then any.
+  const int keep = options.schedule.long_bond_keep_hexagons;
+  std::vector<Acceptance> rules{keep == 0 ? Acceptance::shortening : Acceptance::shortening_keeping_hexagons};
+  if (keep == 2) rules.push_back(Acceptance::shortening);
   Tally t{};
   for (const auto& [r0, bond] : long_bonds(net, members, length)) {
     const auto [i, j] = bond;
     if (net.slot_of(i, j) < 0 || norm(net.box().minimum_image(net.positions()[j] - net.positions()[i])) <= length) continue;
     ++t[kPassTargets];
     bool done = false;
-    for (const auto& [u, v] : nearby_bonds(net, i, j)) {
-      for (bool left : {true, false}) {
-        const SwitchAttempt a = mc.attempt(u, net.slot_of(u, v), left, 0.0, 1.0, acceptance);
-        t[kPassAttempts] += a.relaxed;
-        t[kPassMoreHexagons] += a.more_hexagons;
-        t[kPassLengthened] += a.lengthened;
-        t[kOutside] += a.outside;
-        if ((done = a.accepted)) break;
+    const auto candidates = nearby_bonds(net, i, j);
+    for (std::size_t rule = 0; rule < rules.size() && !done; ++rule)
+      for (const auto& [u, v] : candidates) {
+        for (bool left : {true, false}) {
+          const SwitchAttempt a = mc.attempt(u, net.slot_of(u, v), left, 0.0, 1.0, rules[rule]);
+          t[kPassAttempts] += a.relaxed;
+          t[kPassMoreHexagons] += a.more_hexagons;
+          t[kPassLengthened] += a.lengthened;
+          t[kOutside] += a.outside;
+          if ((done = a.accepted)) break;
+        }
+        if (done) break;
       }
-      if (done) break;
-    }
     t[kPassAccepted] += done;
   }
   if (t[kPassAccepted] > 0) relax_tile(members, t);

@@ -292,6 +292,7 @@ TEST(Generate, LongBondPassShortensTheLongestBond) {
   CrnOptions on = off;
   on.schedule.long_bond_rounds = 10;
   on.schedule.long_bond_length = 1.02;
+  on.schedule.long_bond_keep_hexagons = 0;
   const CrnResult plain = generate_crn(off, Model{}), passed = generate_crn(on, Model{});
   EXPECT_GT(std::get<std::int64_t>(passed.figures.at("long_bond_pass_accepted")), 0);
   EXPECT_EQ(std::get<std::int64_t>(plain.figures.at("long_bond_pass_accepted")), 0);
@@ -301,6 +302,13 @@ TEST(Generate, LongBondPassShortensTheLongestBond) {
   EXPECT_DOUBLE_EQ(b.mean, 6.0);
   EXPECT_EQ(b.coordination[3], static_cast<std::int64_t>(passed.torus.atom_count()));
   EXPECT_EQ(b.crossing_bonds, 0);
+  // Preferring switches that add no 6-ring (keep_hexagons 2) tries those first and falls back to
+  // the others: it still shortens the longest bond.
+  CrnOptions prefer = on;
+  prefer.schedule.long_bond_keep_hexagons = 2;
+  const CrnResult preferred = generate_crn(prefer, Model{});
+  EXPECT_GT(std::get<std::int64_t>(preferred.figures.at("long_bond_pass_rejected_more_hexagons")), 0);
+  EXPECT_LT(std::get<double>(preferred.figures.at("longest_bond")), std::get<double>(plain.figures.at("longest_bond")) - 0.01);
 }
 
 TEST(Strip, HoneycombSeamCutMakesGripRows) {
@@ -342,6 +350,8 @@ TEST(Options, ImpossibleInputIsRejected) {
   bad([](CrnOptions& o) { o.schedule.long_bond_rounds = -1; });
   bad([](CrnOptions& o) { o.schedule.long_bond_length = 0.9; });   // shorter than a: every bond
   bad([](CrnOptions& o) { o.schedule.long_bond_length = 1.25; });  // a bond that long is broken
+  bad([](CrnOptions& o) { o.schedule.long_bond_keep_hexagons = 3; });
+  bad([](CrnOptions& o) { o.sweep_attempts = 0.0; });
 }
 
 // `crnfrac generate` without a deck is input/crn_default.toml: the deck sets every key, so reading

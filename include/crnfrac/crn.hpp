@@ -32,7 +32,8 @@ struct CrnSchedule {
   // kept only if it lowers the energy and shortens the longest bond of its region. 0 rounds: off.
   int long_bond_rounds = 20;
   double long_bond_length = 1.06;
-  int long_bond_keep_hexagons = 0;  // 1: the pass also rejects switches that add 6-rings (keeps P6)
+  // 1: the pass rejects switches that add 6-rings (keeps P6); 2: it tries those first, then any.
+  int long_bond_keep_hexagons = 2;
 };
 
 struct CrnOptions {
