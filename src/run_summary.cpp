@@ -1,11 +1,57 @@
 #include "crnfrac/run_summary.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <vector>
 
 #include "crnfrac/error.hpp"
 #include "crnfrac/material.hpp"
 
 namespace crnfrac {
+
+double correlation(std::span<const double> x, std::span<const double> y) {
+  const std::size_t n = std::min(x.size(), y.size());
+  if (n < 3) return NAN;
+  double mx = 0, my = 0;
+  for (std::size_t k = 0; k < n; ++k) mx += x[k], my += y[k];
+  mx /= n, my /= n;
+  double sxy = 0, sxx = 0, syy = 0;
+  for (std::size_t k = 0; k < n; ++k) sxy += (x[k] - mx) * (y[k] - my), sxx += (x[k] - mx) * (x[k] - mx), syy += (y[k] - my) * (y[k] - my);
+  return sxx > 0 && syy > 0 ? sxy / std::sqrt(sxx * syy) : NAN;
+}
+
+namespace {
+
+// corr(dl_R/dt, dL/dt) and corr(dl_R/dt, v_tip) at the layer's sample times: L(t) = eps (bonds
+// broken since t = 0) and the main tip's x(t) are sampled there, so the three rates share one
+// grid and one smoothing (that of dL/dt), and only the samples in the steady window count.
+void correlate_layer_rates(const RunRecord& run, double eps, RunSummary& s) {
+  const CrackReport& r = s.crack;
+  std::vector<double> broken;
+  for (std::size_t b = 0; b < run.break_time.size(); ++b)
+    if (!run.seed[b] && run.break_time[b] != kIntact) broken.push_back(run.break_time[b]);
+  std::sort(broken.begin(), broken.end());
+  const std::vector<double>& time = run.resistance_time;
+  std::vector<double> layer(time.size()), length(time.size()), tip(time.size());
+  std::size_t advance = 0;
+  double tip_x = r.x_seed_tip;
+  for (std::size_t k = 0; k < time.size(); ++k) {
+    layer[k] = run.layer_width * (1.0 - run.intact_resistance / run.resistance[k]);
+    length[k] = eps * static_cast<double>(std::upper_bound(broken.begin(), broken.end(), time[k]) - broken.begin());
+    while (advance < r.tip.size() && r.tip[advance].t <= time[k]) tip_x = r.tip[advance++].x;
+    tip[k] = tip_x;
+  }
+  auto rate = [&](const std::vector<double>& v) { return smoothed_rate(time, v, r.smoothing_time, r.window_t0, r.window_t1).rate; };
+  const std::vector<double> layer_rate = rate(layer), length_rate = rate(length), tip_rate = rate(tip);
+  std::vector<double> in_layer, in_length, in_tip;
+  for (std::size_t k = 0; k < time.size(); ++k)
+    if (time[k] >= r.window_t0 && time[k] <= r.window_t1)
+      in_layer.push_back(layer_rate[k]), in_length.push_back(length_rate[k]), in_tip.push_back(tip_rate[k]);
+  s.corr_layer_rate_length_rate = correlation(in_layer, in_length);
+  s.corr_layer_rate_tip_rate = correlation(in_layer, in_tip);
+}
+
+}  // namespace
 
 RunSummary summarise_run(const RunRecord& run, const std::string& path, CrackOptions options) {
   const Parameters& p = run.parameters;
@@ -38,6 +84,7 @@ RunSummary summarise_run(const RunRecord& run, const std::string& path, CrackOpt
   if (!run.resistance.empty()) {
     s.layer = measure_resistance(run.resistance_time, run.resistance, run.intact_resistance, run.layer_width, r);
     s.layer_rate_mean_over_cR = s.layer->rate_mean / s.c_R, s.layer_rate_rms_over_cR = s.layer->rate_rms / s.c_R;
+    correlate_layer_rates(run, options.eps, s);
   }
   return s;
 }

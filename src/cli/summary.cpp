@@ -26,7 +26,9 @@ void print_json_record(const std::string& input, const RunSummary& s) {
     resistance = {{"samples_in_window", s.layer->samples},
                   {"R_final_over_R0", number_or_null(s.layer->final_relative)},
                   {"rate_mean_over_cR", number_or_null(s.layer_rate_mean_over_cR)},
-                  {"rate_rms_over_cR", number_or_null(s.layer_rate_rms_over_cR)}};
+                  {"rate_rms_over_cR", number_or_null(s.layer_rate_rms_over_cR)},
+                  {"corr_rate_dLdt", number_or_null(s.corr_layer_rate_length_rate)},
+                  {"corr_rate_v_tip", number_or_null(s.corr_layer_rate_tip_rate)}};
   print_json({{"input", input},
               {"delta_ratio", number_or_null(s.delta_ratio)},
               {"delta", number_or_null(s.delta)},
@@ -62,6 +64,8 @@ void print_json_record(const std::string& input, const RunSummary& s) {
                             {"macro_reaches_end", s.macro_branch}}},
               {"resistance", resistance},
               {"resistance_rate_rms_over_cR", s.layer ? number_or_null(s.layer_rate_rms_over_cR) : nlohmann::json(nullptr)},
+              {"corr_dRdt_dLdt", number_or_null(s.corr_layer_rate_length_rate)},
+              {"corr_dRdt_v_tip", number_or_null(s.corr_layer_rate_tip_rate)},
               {"outcome", to_string(r.outcome)}});
 }
 
@@ -89,9 +93,11 @@ void print_text(const std::string& input, const RunSummary& s) {
       r.broken_total, r.main_path_bonds, r.broken_off_midline, s.off_midline_fraction, r.branches.size(),
       s.longest_branch, s.macro_branch ? "yes" : "no");
   if (s.layer)
-    say("  resistance: R/R0 at the end {}; conductance crack length rate / c_R: mean {}, RMS {} (same smoothing)\n",
+    say("  resistance: R/R0 at the end {}; conductance crack length rate / c_R: mean {}, RMS {} (same smoothing); "
+        "its correlation with dL/dt {}, with the tip velocity {}\n",
         s.layer->final_relative == INFINITY ? std::string("inf (cut through)") : shown(s.layer->final_relative),
-        shown(s.layer_rate_mean_over_cR), shown(s.layer_rate_rms_over_cR));
+        shown(s.layer_rate_mean_over_cR), shown(s.layer_rate_rms_over_cR), shown(s.corr_layer_rate_length_rate, "{:.3f}"),
+        shown(s.corr_layer_rate_tip_rate, "{:.3f}"));
 }
 
 }  // namespace
