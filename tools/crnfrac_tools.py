@@ -1,11 +1,17 @@
 """Pieces every crnfrac Python tool shares, so each has one home: reading samples and run files
 (the only code that knows the run file's frame layout: docs/file-format.md), the minimum image,
-the grip midline (as the C++ grip_rows in include/crnfrac/strip.hpp) and running crnfrac with the
-environment Open MPI needs as root.
+the grip midline (as the C++ grip_rows in include/crnfrac/strip.hpp), running crnfrac with the
+environment Open MPI needs as root, reading tools/aggregate's curves and drawing them and a run's
+bonds.
 
 Scripts in tools/ import it directly; scripts in tools/dev/ put tools/ on sys.path first."""
+import json
+import math
+import glob
 import os
+import re
 import subprocess
+import sys
 from collections import namedtuple
 
 import numpy as np
@@ -83,3 +89,57 @@ def read_frame(f, index):
 def run_box(f):
     """(edges, periodic) of the strip the run's frames live in."""
     return f["/particles/network/box/edges"][...], _boundary(f["/particles/network/box"])
+
+
+def bond_segments(position, bonds, edges, periodic):
+    """Bond segments [M][2][2] from the first atom along the minimum image, so bonds that close
+    the periodic boundary are drawn short, not across the whole strip."""
+    start = position[bonds[:, 0]]
+    d = minimum_image(position[bonds[:, 1]] - start, edges, periodic)
+    return np.stack([start, start + d], axis=1)
+
+
+def load_ensemble(spec, tool):
+    """(label, rows) of a tools/aggregate result: spec is DIR or DIR/ensemble.json, optionally
+    followed by :LABEL (default: the directory's name); exits naming `tool` if it is not one."""
+    path, _, label = spec.partition(":")
+    if os.path.isdir(path):
+        path = os.path.join(path, "ensemble.json")
+    try:
+        with open(path) as f:
+            rows = json.load(f)["rows"]
+    except (OSError, json.JSONDecodeError, KeyError) as e:
+        sys.exit(f"{tool}: {path}: not an aggregate file (run tools/aggregate first): {e}")
+    return label or os.path.basename(os.path.dirname(os.path.abspath(path))), rows
+
+
+def draw_curve(ax, rows, key, **style):
+    """One aggregated quantity against Delta/Delta_G with its standard error as error bars (rows
+    without the quantity are left out); returns whether anything was drawn."""
+    points = [(r["delta_ratio"], r[key], r.get(key + "_sem") or 0.0) for r in rows if r.get(key) is not None]
+    if not points:
+        return False
+    x, y, e = zip(*points)
+    ax.errorbar(x, y, yerr=e, marker="o", capsize=3, **style)
+    return True
+
+
+def mean_sem(values):
+    """Mean and standard error of the mean (None for no values; sem None for one)."""
+    if not values:
+        return None, None
+    n = len(values)
+    m = sum(values) / n
+    if n == 1:
+        return m, None
+    var = sum((x - m) ** 2 for x in values) / (n - 1)
+    return m, math.sqrt(var / n)
+
+
+# An ensemble task's summary record (jobs/fracture-array.sbatch): OUT/ratio<R>_rep<KK>.json
+SUMMARY_NAME = re.compile(r"ratio(?P<ratio>[0-9.]+)_rep(?P<rep>[0-9]+)\.json$")
+
+
+def summary_files(directory):
+    """The finished tasks' summary records of an ensemble folder, sorted."""
+    return [p for p in sorted(glob.glob(os.path.join(directory, "*.json"))) if SUMMARY_NAME.search(os.path.basename(p))]
