@@ -319,14 +319,21 @@ These are properties of the model rather than claims of the paper; the test suit
 """
 
 
-def describe(plan):
-    """The set's strips, drivings and repeats, one line per ensemble."""
+def describe(plan, out):
+    """The set's strips, drivings, repeats and finished runs, one line per ensemble."""
     lines = []
     for name, e in sorted(plan["ensembles"].items()):
         words = plan["samples"][e["sample"]]
-        lines.append(f"- `{name}`: {words[0]} {words[2]} x {words[4]}, Delta/Delta_G {' '.join(map(str, e['ratios']))}, "
-                     f"{e['repeats']} repeat(s), dt {e['dt0']}, {os.path.basename(e['deck'])} with "
-                     f"{', '.join(e['settings'])}")
+        folder = os.path.join(out, "ensembles", name)
+        held = os.path.join(folder, "holding.json")
+        refused = ""
+        if os.path.exists(held):
+            with open(held) as f:
+                refused = ", ".join(json.load(f)["refused"])
+        lines.append(f"- `{name}`: {words[0]} {words[2]} x {words[4]}, Delta/Delta_G {' '.join(map(str, e['ratios']))}"
+                     + (f" (refused by the sample: {refused})" if refused else "")
+                     + f", {e['repeats']} repeat(s), dt {e['dt0']}, {os.path.basename(e['deck'])} with "
+                     f"{', '.join(e['settings'])}; {len(summary_files(folder))} runs finished")
     return "\n".join(lines)
 
 
@@ -353,7 +360,7 @@ fig6_resistance_rms.png. Velocities are over the unstrained c_R, eta = 1.5 unles
 
 Set: the **{plan['label']}**{' (reduced repeats and strip lengths: indicative, not the paper-size numbers)' if args.set != 'full' else ''}.
 
-{describe(plan)}
+{describe(plan, args.out)}
 
 ## The paper's claims, measured by tools/reproduce-paper
 
