@@ -320,21 +320,23 @@ These are properties of the model rather than claims of the paper; the test suit
 
 
 def describe(plan, out):
-    """The set's strips, drivings, repeats and finished runs, one line per ensemble."""
-    lines = []
+    """The set's strips, drivings, repeats and finished runs, one line per ensemble, and a total line."""
+    lines, done, planned = [], 0, 0
     for name, e in sorted(plan["ensembles"].items()):
         words = plan["samples"][e["sample"]]
         folder = os.path.join(out, "ensembles", name)
-        held = os.path.join(folder, "holding.json")
-        refused = ""
-        if os.path.exists(held):
-            with open(held) as f:
-                refused = ", ".join(json.load(f)["refused"])
+        refused, held = {}, e["ratios"]
+        if os.path.exists(os.path.join(folder, "holding.json")):
+            with open(os.path.join(folder, "holding.json")) as f:
+                holding = json.load(f)
+            refused, held = holding["refused"], holding["held"]
+        finished = len(summary_files(folder))
+        done, planned = done + finished, planned + len(held) * e["repeats"]
         lines.append(f"- `{name}`: {words[0]} {words[2]} x {words[4]}, Delta/Delta_G {' '.join(map(str, e['ratios']))}"
-                     + (f" (refused by the sample: {refused})" if refused else "")
+                     + (f" (refused by the sample: {', '.join(refused)})" if refused else "")
                      + f", {e['repeats']} repeat(s), dt {e['dt0']}, {os.path.basename(e['deck'])} with "
-                     f"{', '.join(e['settings'])}; {len(summary_files(folder))} runs finished")
-    return "\n".join(lines)
+                     f"{', '.join(e['settings'])}; {finished} of {len(held) * e['repeats']} runs finished")
+    return "\n".join(lines) + f"\n\n{done} of the {planned} planned runs had finished when this report was written."
 
 
 def write(args, plan, folders):
