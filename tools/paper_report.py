@@ -138,7 +138,7 @@ def claim_time_step(half_folder, crn_folder):
     mb, sb = mean_sem([r["v_over_cR"] for r in base])
     repeats_spread = (sb or 0.0) * math.sqrt(len(base))
     ok = abs(mh - mb) <= 2 * repeats_spread
-    return row(*claim, f"v/c_R at {half[0]['delta_ratio']:.3g} Delta_G: dt/2 {pm(mh, sh)} ({len(half)} runs) against "
+    return row(*claim, f"v/c_R at {half[0]['delta_ratio']:.3g} Delta_G: dt/2 {pm(mh, sh)} against "
                f"{pm(mb, sb)} ({len(base)} repeats at dt, spread {repeats_spread:.3f}); criterion: within 2 spreads",
                "reproduced" if ok else "differs",
                "" if ok else "halving dt moves v by more than the repeats' spread: the time step matters here",
@@ -157,8 +157,8 @@ def claim_widths(narrow, wide):
     ok = worst <= 0.05 or all(abs(d) <= 2 * e for _, d, e in diffs)
     return row(*claim, "wide - narrow v/c_R: " + ", ".join(f"{x:.3g}: {d:+.3f} +- {e:.3f}" for x, d, e in diffs)
                + "; criterion: within 0.05 c_R or 2 standard errors", "reproduced" if ok else "differs",
-               "" if ok else f"the widths differ by up to {worst:.3f} c_R (same deck and start at both); the earlier "
-               "ensembles found the wide strip slower too; the cause is not established", "dev/ensembles-2026-12.md")
+               "" if ok else f"the widths differ by up to {worst:.3f} c_R (same deck and start at both); the cause is "
+               "not established by this set", "dev/ensembles-2026-12.md")
 
 
 def claim_critical_velocity(hc_folders):
@@ -239,8 +239,8 @@ def claim_resistance_rms(label, rows, floor):
                f"to {pair[1]['delta_ratio']:.3g} Delta_G; sampling floor (straight honeycomb cracks) "
                + (pm(floor[0], floor[1]) if floor else "n/a") + "; R sampled at the same interval at both widths",
                "reproduced" if ok else "differs",
-               "" if ok else "no growth beyond two standard errors; the earlier study found the narrow strip's figure "
-               "dominated by its sampling", "dev/ensembles-2026-12.md")
+               "" if ok else "no growth beyond two standard errors over the drivings with running cracks in this set "
+               "(few repeats)", "dev/ensembles-2026-12.md")
 
 
 def claims(folders):
