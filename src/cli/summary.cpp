@@ -26,9 +26,7 @@ void print_json_record(const std::string& input, const RunSummary& s) {
     resistance = {{"samples_in_window", s.layer->samples},
                   {"R_final_over_R0", number_or_null(s.layer->final_relative)},
                   {"rate_mean_over_cR", number_or_null(s.layer_rate_mean_over_cR)},
-                  {"rate_rms_over_cR", number_or_null(s.layer_rate_rms_over_cR)},
-                  {"corr_rate_dLdt", number_or_null(s.corr_layer_rate_length_rate)},
-                  {"corr_rate_v_tip", number_or_null(s.corr_layer_rate_tip_rate)}};
+                  {"rate_rms_over_cR", number_or_null(s.layer_rate_rms_over_cR)}};
   print_json({{"input", input},
               {"delta_ratio", number_or_null(s.delta_ratio)},
               {"delta", number_or_null(s.delta)},
