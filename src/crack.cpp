@@ -310,6 +310,8 @@ bool fit_velocity(const std::vector<TipPoint>& front, double transient, double m
     rep.v = fit.slope, rep.v_err = fit.slope_err;
     rep.window_t0 = ts.front(), rep.window_t1 = ts.back(), rep.window_x0 = xs.front(), rep.window_x1 = xs.back();
     rep.window_points = static_cast<int>(ts.size());
+    for (std::size_t k = 1; k < ts.size(); ++k)
+      if (ts[k] - ts[k - 1] > rep.pause_duration) rep.pause_duration = ts[k] - ts[k - 1], rep.pause_t0 = ts[k - 1], rep.pause_x = xs[k - 1];
   }
   return reached_end;
 }

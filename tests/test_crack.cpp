@@ -63,6 +63,28 @@ TEST(Crack, StraightZigzagCrackHasExactVelocityAndSurfaceRate) {
   EXPECT_NEAR(r.length_rate_mean / v, 5.0 / (std::sqrt(3.0) * 4.0), 0.02);
 }
 
+// A crack that stops for a while and runs on: the fitted v drops, and the pause is reported with
+// where and when it began (the gap between two advances of the tip: the pause plus one bond spacing).
+TEST(Crack, TemporaryArrestIsTheLongestPauseOfTheTip) {
+  const double v = 1.1, x_pause = 190.0, pause = 50.0;
+  StraightCrack c(60.0, v);
+  double x_before = -INFINITY;
+  for (std::size_t b = 0; b < c.when.size(); ++b) {
+    if (c.when[b] == kIntact) continue;
+    if (c.midpoint(b).x > x_pause) c.when[b] += pause;
+    else x_before = std::max(x_before, c.midpoint(b).x);
+  }
+  const CrackReport r = measure_crack(c.net, c.when, c.seed, 500.0, {});
+  const double spacing = std::sqrt(3.0) * 4.0;
+  EXPECT_EQ(r.outcome, CrackOutcome::through);
+  EXPECT_NEAR(r.pause_duration, pause + spacing / v, 1e-9);
+  EXPECT_NEAR(r.pause_x, x_before, 1e-9);
+  EXPECT_NEAR(r.pause_t0, (x_before - 60.0) / v, 1e-9);
+  EXPECT_LT(r.v, 0.9 * v);
+  const StraightCrack steady(60.0, v);
+  EXPECT_NEAR(measure_crack(steady.net, steady.when, steady.seed, 400.0, {}).pause_duration, spacing / v, 1e-9);
+}
+
 namespace {
 
 // The broken midline bond nearest x.

@@ -48,6 +48,9 @@ struct CrackReport {
   double window_t0 = 0, window_t1 = 0, window_x0 = 0, window_x1 = 0;
   int window_points = 0;
   double v = 0, v_err = 0;  // 0 for an arrested crack
+  // The longest interval between two advances of the tip in the window (a temporary arrest lowers
+  // the fitted v without stopping the crack): it starts at pause_t0 with the tip at pause_x.
+  double pause_t0 = 0, pause_duration = 0, pause_x = 0;
   bool v_from_damage_front = false;  // the main tip had fewer than 5 points in the window
   double tip_x_final = 0, t_last_advance = 0;  // where and when the main-crack tip last moved forward
   // L(t) and smoothed dL/dt on a uniform grid of step dt_grid.

@@ -1,5 +1,6 @@
 // crnfrac summary: the crack measurements of a finished fracture run (docs/model.md, Crack measurements;
 // options in docs/fracture.md).
+#include <algorithm>
 #include <cmath>
 
 #include "cli/commands.hpp"
@@ -45,6 +46,7 @@ void print_json_record(const std::string& input, const RunSummary& s) {
               {"v_over_cR_strained_err", number_or_null(s.v_err_over_cR_strained)},
               {"window", {{"t0", r.window_t0}, {"t1", r.window_t1}, {"x0", r.window_x0}, {"x1", r.window_x1},
                           {"tip_points", r.window_points},
+                          {"longest_pause", {{"t0", r.pause_t0}, {"duration", r.pause_duration}, {"x", r.pause_x}}},
                           {"fitted", r.v_from_damage_front ? "damage front" : "main-crack tip"}}},
               {"tip_x_final", r.tip_x_final},
               {"t_last_advance", r.t_last_advance},
@@ -81,6 +83,9 @@ void print_text(const std::string& input, const RunSummary& s) {
         shown(s.v_over_cR), shown(s.v_err_over_cR, "{:.2g}"), r.v, r.v_err, r.window_t0, r.window_t1, r.window_x0,
         r.window_x1, r.window_points,
         r.v_from_damage_front ? "damage front: the main tip jumped across the window" : "main-crack tip");
+  if (r.outcome != CrackOutcome::arrested)
+    say("  longest pause of the tip in the window: {:.4g} from t = {:.4g} at x = {:.4g} ({:.3g} of the window)\n",
+        r.pause_duration, r.pause_t0, r.pause_x, r.pause_duration / std::max(r.window_t1 - r.window_t0, 1e-300));
   say("  uniformly strained strip (strain_yy {}): c_R_strained = {}, v/c_R_strained = {}\n", shown(s.strain_yy),
       shown(s.c_R_strained), shown(s.v_over_cR_strained));
   say("  dL/dt / c_R: mean {}, RMS {} (moving regression over {:.4g}); (dL/dt)/v = {} (straight zigzag: 0.722); "
