@@ -13,6 +13,7 @@
 #include <stdexcept>
 
 #include "crnfrac/cpu_time.hpp"
+#include "crnfrac/cut_multigrid.hpp"
 #include "crnfrac/disjoint_sets.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/parallel.hpp"
@@ -222,6 +223,7 @@ struct ResistanceSolver::Impl {
   DM da = nullptr;
   Mat A = nullptr;
   KSP ksp = nullptr;
+  std::unique_ptr<CutMultigrid> multigrid;  // the default preconditioner's hierarchy
   Vec x = nullptr, b = nullptr, fixed = nullptr, labels = nullptr, local = nullptr;
   // Owned block [xs, xs + xm) x [ys, ys + ym) and ghosted block [gxs, gxs + gxm) x [gys, gys + gym).
   PetscInt xs = 0, ys = 0, xm = 0, ym = 0, gxs = 0, gys = 0, gxm = 0, gym = 0;
@@ -486,16 +488,14 @@ ResistanceSolver::ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, cons
   CRNFRAC_PETSC(KSPSetType(m.ksp, KSPCG));
   PC pc = nullptr;
   CRNFRAC_PETSC(KSPGetPC(m.ksp, &pc));
-  // BoomerAMG needs ~10 CG iterations on a 1400 x 1000 grid, GAMG ~75 (docs/resistance.md).
-#if defined(PETSC_HAVE_HYPRE)
-  CRNFRAC_PETSC(PCSetType(pc, PCHYPRE));
-#else
-  CRNFRAC_PETSC(PCSetType(pc, PCGAMG));
-#endif
+  // Multigrid that sees the cuts, with a setup of a few fine-grid sweeps (docs/resistance.md, Solve);
+  // -res_pc_type hypre gives BoomerAMG.
+  m.multigrid = std::make_unique<CutMultigrid>(m.da);
+  m.multigrid->configure(pc);
   // R comes from the dissipated power, whose relative error is about the square of the natural
-  // residual's: rtol 1e-7 gives R to about 1e-11 (docs/resistance.md, Solve).
+  // residual's: rtol 5e-8 gives R to about 1e-11 (docs/resistance.md, Solve).
   CRNFRAC_PETSC(KSPSetNormType(m.ksp, KSP_NORM_NATURAL));
-  CRNFRAC_PETSC(KSPSetTolerances(m.ksp, 1e-7, PETSC_DEFAULT, PETSC_DEFAULT, 10000));
+  CRNFRAC_PETSC(KSPSetTolerances(m.ksp, 5e-8, PETSC_DEFAULT, PETSC_DEFAULT, 10000));
   CRNFRAC_PETSC(KSPSetInitialGuessNonzero(m.ksp, PETSC_TRUE));
   check_options(KSPSetFromOptions(m.ksp), options_prefix);
 }
@@ -503,6 +503,7 @@ ResistanceSolver::ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, cons
 ResistanceSolver::~ResistanceSolver() {
   Impl& m = *impl_;
   KSPDestroy(&m.ksp);
+  m.multigrid.reset();
   for (Vec* v : {&m.x, &m.b, &m.fixed, &m.labels, &m.local}) VecDestroy(v);
   MatDestroy(&m.A);
   DMDestroy(&m.da);
@@ -541,8 +542,13 @@ ResistanceResult ResistanceSolver::solve(std::span<const Segment> cracks) {
     r.converged_reason = "NO_UNKNOWNS";
   } else {
     m.assemble();
-    CRNFRAC_PETSC(KSPSetOperators(m.ksp, m.A, m.A));
     const double setup_start = MPI_Wtime();
+    CRNFRAC_PETSC(KSPSetOperators(m.ksp, m.A, m.A));
+    PC pc = nullptr;
+    PetscBool own_multigrid = PETSC_FALSE;
+    CRNFRAC_PETSC(KSPGetPC(m.ksp, &pc));
+    CRNFRAC_PETSC(PetscObjectTypeCompare(reinterpret_cast<PetscObject>(pc), PCMG, &own_multigrid));
+    if (own_multigrid) m.multigrid->update(pc, m.A);
     CRNFRAC_PETSC(KSPSetUp(m.ksp));
     r.setup_seconds = MPI_Wtime() - setup_start;
     CRNFRAC_PETSC(KSPSolve(m.ksp, m.b, m.x));

@@ -54,7 +54,7 @@ TEST(Resistance, IntactGridIsColumnsInSeriesAndParallel) {
     const ResistanceResult r = solve(unit_grid(nx, ny), {});
     const double r0 = static_cast<double>(ny - 1) / nx;
     EXPECT_TRUE(r.connected);
-    EXPECT_NEAR(r.resistance / r0, 1.0, 1e-10) << nx << " x " << ny;
+    EXPECT_NEAR(r.resistance / r0, 1.0, 1e-12) << nx << " x " << ny;
     EXPECT_NEAR(r.intact_resistance, r0, 1e-15);
     expect_kirchhoff(r);
     EXPECT_EQ(r.removed_edges, 0);
@@ -182,7 +182,7 @@ TEST(Resistance, SegmentAlongAGridLineCutsOneSide) {
   EXPECT_FALSE(joined.connected);
 }
 
-// The default solver (BoomerAMG, rtol 1e-7 on the natural residual, R from the dissipated power)
+// The default solver (multigrid seeing the cuts, rtol 1e-7 on the natural residual, R from the dissipated power)
 // gives R of a grid with a long slit, islands and slanted cuts to 1e-10 of CG + Jacobi at rtol 1e-14,
 // solve after solve of a growing slit with warm starts, on the ranks of MPI_COMM_WORLD.
 TEST(Resistance, DefaultSolverMatchesATightJacobiReference) {
@@ -199,6 +199,35 @@ TEST(Resistance, DefaultSolverMatchesATightJacobiReference) {
     EXPECT_GT(reference.iterations, 5 * r.iterations) << tip;
     EXPECT_NEAR(r.resistance / reference.resistance, 1.0, 1e-10) << tip;
     EXPECT_GT(r.relative(), 1.0 + tip / 200.0) << tip;
+  }
+}
+
+// The default preconditioner, multigrid whose interpolation comes from the cut operator, on cuts that
+// a geometric (bilinear) interpolation gets wrong: a straight cut between two rows, an island inside
+// a cut, a strip severed but for one edge. Each solve starts cold and gives R to 1e-10 of CG + Jacobi
+// at rtol 1e-14 within a few V-cycles, as on the intact grid (bilinear weights across the cut would
+// need several times as many: docs/dev/2026-12-20-resistance-multigrid.md).
+TEST(Resistance, CutMultigridMatchesATightReferenceInFewIterations) {
+  petsc_initialize();
+  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_pc_type", "jacobi"), 0);
+  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_ksp_rtol", "1e-14"), 0);
+  const ResistorGrid g = unit_grid(101, 64);
+  const Segment straight{{-1.0, 31.5}, {62.3, 31.5}};
+  std::vector<Segment> island = remove_nodes(40, 47, 12, 17);
+  island.push_back(straight);
+  const std::vector<std::vector<Segment>> cases{
+      {},
+      {straight},
+      island,
+      {{{-1.0, 20.5}, {99.5, 20.5}}},                            // one edge left, at the right end
+      {{{-1.0, 40.5}, {49.5, 40.5}}, {{50.5, 40.5}, {102.0, 40.5}}},  // one edge left, in the middle
+  };
+  for (std::size_t k = 0; k < cases.size(); ++k) {
+    ResistanceSolver fast(MPI_COMM_WORLD, g), tight(MPI_COMM_WORLD, g, "tight_");
+    const ResistanceResult r = fast.solve(cases[k]), reference = tight.solve(cases[k]);
+    EXPECT_NEAR(r.resistance / reference.resistance, 1.0, 1e-10) << k;
+    EXPECT_LE(r.iterations, 8) << k;
+    EXPECT_GT(reference.iterations, 10 * r.iterations) << k;
   }
 }
 

@@ -75,7 +75,7 @@ struct ResistanceResult {
   double current_bottom = 0;     // into the bottom bus bar (likewise)
   bool connected = false;        // some path of intact edges joins the bus bars
   int iterations = 0;            // KSP iterations (0 when nothing was solved)
-  double setup_seconds = 0;      // wall time of the preconditioner setup (KSPSetUp), this rank
+  double setup_seconds = 0;      // wall time of the preconditioner setup (multigrid update, KSPSetUp), this rank
   std::string converged_reason;  // KSPConvergedReason name, or why no solve was needed
   std::int64_t removed_edges = 0;
   std::int64_t pinned_nodes = 0;  // not connected to both bus bars, held at their bus bar's V (or 0)
@@ -85,9 +85,10 @@ struct ResistanceResult {
 
 // A resistor grid distributed over the ranks of `comm` (a PETSc DMDA) with its matrix and solver,
 // reused from solve to solve; the previous potential is the next initial guess. PETSc options with
-// `options_prefix` (default -res_) override the defaults: CG, BoomerAMG (GAMG without hypre),
-// rtol 1e-7 on the natural residual norm, which gives R to about 1e-11 (R comes from the power,
-// whose error is quadratic in the potential's).
+// `options_prefix` (default -res_) override the defaults: CG preconditioned by a multigrid whose
+// interpolation sees the cuts (CutMultigrid; -res_pc_type hypre gives BoomerAMG), rtol 5e-8 on the
+// natural residual norm, which gives R to about 1e-11 (R comes from the power, whose error is
+// quadratic in the potential's).
 class ResistanceSolver {
 public:
   ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, const std::string& options_prefix = "res_");
