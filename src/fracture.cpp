@@ -127,6 +127,9 @@ const std::vector<Key>& keys() {
       boolean("relax_seeded", &FractureConfig::relax_seeded),
       real("relax_tolerance", &FractureConfig::relax_tolerance),
       integer("relax_steps", &FractureConfig::relax_steps),
+      real("window_length", &FractureConfig::window_length),
+      real("window_ahead", &FractureConfig::window_ahead),
+      real("window_slab", &FractureConfig::window_slab),
       real("stop_margin", &FractureConfig::stop_margin),
       real("arrest_time", &FractureConfig::arrest_time),
       integer("observe_every", &FractureConfig::observe_every),
@@ -201,6 +204,16 @@ void validate(const FractureConfig& c) {
   if ((c.drive_speed > 0.0) != (c.drive_length > 0.0))
     throw InputError(fmt::format("drive_speed = {} and drive_length = {}: a driven start needs both > 0 (or both 0: off)",
                                  c.drive_speed, c.drive_length));
+  if (!(c.window_length >= 0.0)) throw InputError(fmt::format("window_length: {} must be >= 0 (0: no moving window)", c.window_length));
+  if (!(c.window_ahead > 0.0 || c.window_ahead == -1.0))
+    throw InputError(fmt::format("window_ahead: {} must be > 0 (or -1: half the strip)", c.window_ahead));
+  if (!(c.window_slab > 0.0 || c.window_slab == -1.0))
+    throw InputError(fmt::format("window_slab: {} must be > 0 (or -1: a quarter of the grip separation)", c.window_slab));
+  if (c.window_length > 0 && c.periodic_x)
+    throw InputError("window_length: a moving window needs free ends (periodic_x = false)");
+  if (c.window_length > 0 && c.resistance_every > 0)
+    throw InputError(fmt::format("resistance_every: {} with a moving window: R(t) is not defined on a moving window "
+                                 "(set resistance_every = 0 or window_length = 0)", c.resistance_every));
   if (c.relax_steps < 0 || c.relax_steps > std::numeric_limits<int>::max() || !(c.relax_tolerance > 0.0))
     throw InputError(fmt::format("relax_steps = {} must be in [0, {}] and relax_tolerance = {} > 0", c.relax_steps,
                                  std::numeric_limits<int>::max(), c.relax_tolerance));
@@ -213,7 +226,10 @@ std::string physics_fingerprint(const FractureConfig& c, double delta, const Net
                      "relax_steps={} periodic_x={} drive_speed={:.17g} drive_length={:.17g}",
                      content_hash(sample), delta, c.eta, c.damp_angles, c.dt, c.model.k_theta, c.model.k_r, c.model.a,
                      c.model.break_ratio, c.model.mass, c.crack_length, c.breaking, c.relax, c.relax_seeded, c.relax_tolerance,
-                     c.relax_steps, c.periodic_x, c.drive_speed, c.drive_length);
+                     c.relax_steps, c.periodic_x, c.drive_speed, c.drive_length) +
+         (c.window_length > 0 ? fmt::format(" window_length={:.17g} window_ahead={:.17g} window_slab={:.17g}", c.window_length,
+                                            c.window_ahead, c.window_slab)
+                              : std::string{});
 }
 
 const std::vector<std::string>& fracture_keys() {

@@ -20,6 +20,7 @@
 #include "crnfrac/resistance.hpp"
 #include "crnfrac/run_io.hpp"
 #include "crnfrac/strip.hpp"
+#include "crnfrac/window.hpp"
 
 namespace crnfrac {
 
@@ -35,7 +36,27 @@ struct RunScales {
   double delta = 0, delta_G = NAN, c_R = NAN, strain_yy = 0, c_R_strained = NAN;
   double crack_length = 0, tip_origin = 0, stop_at = 0;
   double dt_max = 0;                      // the stability estimate of the time step
+  WindowGeometry window;                  // a moving window's (window_length > 0)
 };
+
+// The moving window's lengths from the deck (defaults: ahead Lx / 2, slab W / 4), refused unless
+// a shift recycles only material behind the crack and the drive ends before the first shift.
+WindowGeometry window_geometry(const FractureConfig& config, const RunScales& s, double margin) {
+  WindowGeometry w;
+  w.ahead = config.window_ahead < 0 ? 0.5 * s.Lx : config.window_ahead;
+  w.slab = config.window_slab < 0 ? 0.25 * s.W : config.window_slab;
+  if (config.window_length < s.Lx)
+    throw InputError(fmt::format("window_length: {} must be >= the strip length {:.6g} (0: no window)", config.window_length, s.Lx));
+  const double most = s.Lx - w.slab - s.W;
+  if (!(w.ahead > margin && w.ahead <= most))
+    throw InputError(fmt::format("window_ahead: {:.6g} must be in ({:.6g}, {:.6g}] (stop margin .. strip length minus "
+                                 "window_slab minus W, so a shift recycles only cracked material)", w.ahead, margin, most));
+  if (s.crack_length + config.drive_length >= s.Lx - w.ahead)
+    throw InputError(fmt::format("window_ahead: {:.6g}: the seed and drive (to x = {:.6g}) must end before the first shift "
+                                 "at x = {:.6g}", w.ahead, s.crack_length + config.drive_length, s.Lx - w.ahead));
+  w.end = s.Lx + std::floor((config.window_length - s.Lx + w.slab) / w.slab) * w.slab;
+  return w;
+}
 
 // The stability estimate of the time step; a larger dt is refused unless force_dt is set.
 double check_time_step(const FractureConfig& config, MPI_Comm comm) {
@@ -77,6 +98,10 @@ RunScales derive_scales(const FractureConfig& config, const Network& net,
   const double margin = config.stop_margin < 0 ? 0.25 * s.W : config.stop_margin;
   s.tip_origin = config.periodic_x ? 0.5 * s.crack_length - 0.5 * s.Lx : 0.0;
   s.stop_at = s.tip_origin + s.Lx - margin;
+  if (config.window_length > 0) {
+    s.window = window_geometry(config, s, margin);
+    s.stop_at = s.window.end - s.window.slab - margin;  // (the last slab is the held buffer)
+  }
   return s;
 }
 
@@ -119,13 +144,20 @@ struct LoadedStrip {
   Network start;                                           // the t = 0 positions
   std::vector<std::pair<double, std::int32_t>> driven;     // the bonds a driven start cuts, by x
   std::int64_t seeded = 0;                                 // bonds cut by the seed
+  std::vector<std::uint8_t> open;                          // a moving window's seam bonds at x = 0 (else empty)
 };
 
-LoadedStrip load_strip(const FractureConfig& config, const Network& net, const RunScales& s) {
-  LoadedStrip strip{derive_angles(net), grip_mask(net), {}, net, {}, 0};
+// `windowed`: `net` is a window_strip, whose seam bonds are open, neither seed nor driven.
+LoadedStrip load_strip(const FractureConfig& config, const Network& net, const RunScales& s, bool windowed = false) {
+  LoadedStrip strip{derive_angles(net), grip_mask(net), {}, net, {}, 0, {}};
   apply_affine_strain(strip.start, s.delta);
   strip.seed = seed_crack(strip.start, s.crack_length);
-  if (config.drive_speed > 0) strip.driven = driven_bonds(strip.start, strip.seed, s.crack_length + config.drive_length);
+  std::vector<std::uint8_t> skip = strip.seed;
+  if (windowed) {
+    strip.open = seam_bonds(net);
+    for (std::size_t b = 0; b < skip.size(); ++b) strip.seed[b] &= !strip.open[b], skip[b] |= strip.open[b];
+  }
+  if (config.drive_speed > 0) strip.driven = driven_bonds(strip.start, skip, s.crack_length + config.drive_length);
   for (auto b : strip.seed) strip.seeded += b;
   return strip;
 }
@@ -176,23 +208,22 @@ Checkpoint matching_checkpoint(const std::string& output, const std::string& fin
   return resume;
 }
 
-// Static relaxation of the strained, seeded strip on rank 0 (grips frozen), broadcast to every
-// rank. Breaking is off: bonds past eps keep their linear force (evaluate() would drop it and let
-// the seed unzip statically); they break at the first step of the run instead.
-void relax_start(const FractureConfig& config, LoadedStrip& strip, MPI_Comm comm) {
-  Network& start = strip.start;
+// Static relaxation of `start` with the bonds `cut` (empty: none) on rank 0 (grips frozen),
+// broadcast to every rank. Breaking is off: bonds past eps keep their linear force (evaluate()
+// would drop it and let the seed unzip statically); they break at the first step of the run instead.
+void relax_on_root(const FractureConfig& config, Network& start, const LoadedStrip& strip, std::span<const std::uint8_t> frozen,
+                   std::span<const std::uint8_t> cut, const std::string& what, MPI_Comm comm) {
   std::vector<double> xy(2 * start.atom_count());
   compute_on_root(comm, xy, [&] {
     RelaxOptions options;
     options.force_tolerance = config.relax_tolerance;
     options.max_steps = static_cast<int>(config.relax_steps);
-    options.frozen = strip.grips;
-    if (config.relax_seeded) options.broken = strip.seed;  // (else the seed is cut after: the MD opens it)
+    options.frozen = frozen;
+    options.broken = cut;
     Model unbreakable = config.model;
     unbreakable.break_ratio = 1e6;
     const RelaxResult r = relax(start, strip.angles, unbreakable, options);
-    fmt::print(stderr, "relaxed the strained{} strip: {} steps, max force {:.3g}{}\n",
-               config.relax_seeded ? ", seeded" : " uniform (the seed is cut after it)", r.steps, r.max_force,
+    fmt::print(stderr, "relaxed the strained{}: {} steps, max force {:.3g}{}\n", what, r.steps, r.max_force,
                r.converged ? "" : " (not converged: continuing)");
     for (std::size_t i = 0; i < start.atom_count(); ++i) {
       xy[2 * i] = start.position[i].x;
@@ -200,6 +231,25 @@ void relax_start(const FractureConfig& config, LoadedStrip& strip, MPI_Comm comm
     }
   });
   for (std::size_t i = 0; i < start.atom_count(); ++i) start.position[i] = {xy[2 * i], xy[2 * i + 1]};
+}
+
+// The run's start: relaxed with the seed cut, or uniform (the seed is cut after: the MD opens it);
+// a moving window's seam is open either way. `frozen`: the grips (and a window's buffer).
+void relax_start(const FractureConfig& config, LoadedStrip& strip, std::span<const std::uint8_t> frozen, MPI_Comm comm) {
+  std::vector<std::uint8_t> cut = config.relax_seeded ? strip.seed : std::vector<std::uint8_t>{};
+  if (!strip.open.empty()) {
+    if (cut.empty()) cut.assign(strip.open.size(), 0);
+    for (std::size_t b = 0; b < cut.size(); ++b) cut[b] |= strip.open[b];
+  }
+  relax_on_root(config, strip.start, strip, frozen, cut,
+                config.relax_seeded ? ", seeded strip" : " uniform strip (the seed is cut after it)", comm);
+}
+
+// What a moving window recycles material into: the uniformly strained strip without a seam,
+// relaxed when the run relaxes its start (from `affine`, the t = 0 positions before relaxation).
+std::vector<Vec2> window_fresh_state(const FractureConfig& config, const LoadedStrip& strip, Network affine, MPI_Comm comm) {
+  if (config.relax) relax_on_root(config, affine, strip, strip.grips, {}, " periodic strip without a seam (the window's fresh material)", comm);
+  return affine.position;
 }
 
 DynamicsParams dynamics_params(const FractureConfig& config, const RunScales& s) {
@@ -304,9 +354,9 @@ class RunObserver {
 public:
   RunObserver(const FractureConfig& config, StopRule& stop, RunFile& file, ObservableSeries& series,
               FractureResult& result, Checkpoint base, const std::string& output, std::int64_t first_step,
-              std::size_t atoms, MPI_Comm comm)
+              std::size_t atoms, const MovingWindow* window, MPI_Comm comm)
       : config_(config), stop_(stop), file_(file), series_(series), result_(result), base_(std::move(base)),
-        output_(output), comm_(comm), first_step_(first_step), atoms_(atoms),
+        output_(output), window_(window), comm_(comm), first_step_(first_step), atoms_(atoms),
         last_observed_(series.step.empty() ? -1 : series.step.back()), last_frame_(file.last_frame_step()),
         loop_start_(MPI_Wtime()) {}
 
@@ -330,7 +380,7 @@ public:
 
 private:
   bool observe(Dynamics& dyn) {
-    const Observables o = dyn.observe();
+    const Observables o = window_ ? window_->observe(dyn) : dyn.observe();
     series_.add(o);
     last_observed_ = o.step;
     result_.final = o;
@@ -347,6 +397,7 @@ private:
     c.state = dyn.gather_state();
     c.series = series_;
     c.frames = file_.frames();
+    if (window_) c.window = window_->state();
     compute_on_root(comm_, {}, [&] {
       write_checkpoint(checkpoint_name(output_, static_cast<int>((s / config_.checkpoint_every) % 2)), c);
     });
@@ -367,6 +418,7 @@ private:
   FractureResult& result_;
   Checkpoint base_;  // what every checkpoint shares: the reference positions and the fingerprint
   const std::string& output_;
+  const MovingWindow* window_;  // or none
   MPI_Comm comm_;
   std::int64_t first_step_;
   std::size_t atoms_;
@@ -442,27 +494,49 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   validate(config);
   const int ranks = mpi_size(comm);
   RunScales scales = derive_scales(config, sample.network, moduli, comm);
-  const Network net = config.periodic_x ? sample.network : open_ends(sample.network);
+  const bool windowed = config.window_length > 0;
+  const Network net = windowed ? window_strip(sample.network) : config.periodic_x ? sample.network : open_ends(sample.network);
   const std::string fingerprint = physics_fingerprint(config, scales.delta, sample.network);
-  LoadedStrip strip = load_strip(config, net, scales);
-  if (!restart) refuse_unless_holding(config, net, strip, scales, comm);
+  LoadedStrip strip = load_strip(config, net, scales, windowed);
+  if (!restart && windowed) {  // the window's start has free ends, as the fixed strip
+    const Network fixed = open_ends(sample.network);
+    refuse_unless_holding(config, fixed, load_strip(config, fixed, scales), scales, comm);
+  } else if (!restart) {
+    refuse_unless_holding(config, net, strip, scales, comm);
+  }
   scales.c_R_strained = strained_rayleigh_speed(torus, config.model, scales.strain_yy, comm);
 
+  std::optional<MovingWindow> window;
   Checkpoint resume;
+  if (restart) resume = matching_checkpoint(output, fingerprint, net);
+  if (windowed) {  // its buffer starts in the fresh state
+    window.emplace(net, window_fresh_state(config, strip, strip.start, comm), scales.window, resume.window);
+    for (std::size_t i = 0; i < net.atom_count(); ++i)
+      if (window->frozen()[i]) strip.start.position[i] = window->reference().position[i];
+  }
+  const std::span<const std::uint8_t> frozen = window ? window->frozen() : std::span<const std::uint8_t>(strip.grips);
   if (restart) {
-    resume = matching_checkpoint(output, fingerprint, net);
     if (config.steps < resume.state.step)
       throw InputError(fmt::format("{}: --restart with steps = {}, but the checkpoint is at step {}: give steps >= {}",
                                    output, config.steps, resume.state.step, resume.state.step));
     strip.start.position = resume.reference;
   } else if (config.relax) {
-    relax_start(config, strip, comm);
+    relax_start(config, strip, frozen, comm);
   }
+  if (window) window->set_start(strip.start.position);
 
-  const StripPartition partition = partition_strips(strip.start, ranks, comm);
-  auto dyn = std::make_unique<Dynamics>(strip.start, strip.angles, partition, dynamics_params(config, scales), strip.grips,
-                                        std::span<const Vec2>{}, strip.seed, comm);
-  StripBalancer balancer(strip.start, strip.angles, strip.grips, partition, {config.balance_every, config.balance_threshold},
+  const Network& dynamics_net = window ? window->reference() : strip.start;  // (updated in place by the shifts)
+  DynamicsParams params = dynamics_params(config, scales);
+  std::vector<std::uint8_t> broken = strip.seed;
+  if (window) {
+    params.tip_origin = window->tip_origin();
+    const auto open = window->open_bonds();
+    for (std::size_t b = 0; b < broken.size(); ++b) broken[b] |= open[b];
+  }
+  const StripPartition partition = partition_strips(dynamics_net, ranks, comm);
+  auto dyn = std::make_unique<Dynamics>(dynamics_net, strip.angles, partition, params, frozen, std::span<const Vec2>{}, broken,
+                                        comm);
+  StripBalancer balancer(dynamics_net, strip.angles, frozen, partition, {config.balance_every, config.balance_threshold},
                          comm);
   report_setup(*dyn, partition, net, strip, scales, config, torus.has_value(), comm);
 
@@ -483,7 +557,8 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   base.fingerprint = fingerprint;
   const std::int64_t first_step = dyn->step_count();
   const double loop_cpu_start = process_cpu_seconds();
-  RunObserver observer(config, stop, file, series, result, std::move(base), output, first_step, net.atom_count(), comm);
+  RunObserver observer(config, stop, file, series, result, std::move(base), output, first_step, net.atom_count(),
+                       window ? &*window : nullptr, comm);
   DrivenStart drive(config, scales, strip.driven);
   bool stopped = false;
   if (!restart) {
@@ -494,6 +569,8 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
     dyn->step();
     balancer.after_step(dyn);
     drive.apply(*dyn);
+    if (window && dyn->step_count() % config.observe_every == 0)
+      window->apply(dyn, strip.angles, balancer.partition(), params, comm);
     stopped = observer.record(*dyn, dyn->step_count() == config.steps);
   }
   if (observer.last_frame() != dyn->step_count()) observer.record(*dyn, true);  // the tip stop: write the last frame
@@ -504,9 +581,13 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
 
   result.state = dyn->gather_state();
   const std::vector<double> break_time = break_times(result.state.break_step, config.dt);
-  const RunAnalysis analysis = analyse_breaks(config, net, break_time, strip.seed, dyn->step_count(), comm);
+  std::optional<UnrolledHistory> history;  // a window run's crack history as one fixed strip
+  if (window) history = window->unrolled(result.state, strip.seed, config.dt);
+  const RunAnalysis analysis = history ? analyse_breaks(config, history->reference, history->break_time, history->seed,
+                                                        dyn->step_count(), comm)
+                                       : analyse_breaks(config, net, break_time, strip.seed, dyn->step_count(), comm);
   file.finish(series, {net, break_time, strip.seed, config.dt, analysis.crack ? &*analysis.crack : nullptr,
-                       analysis.resistance ? &*analysis.resistance : nullptr});
+                       analysis.resistance ? &*analysis.resistance : nullptr, history ? &*history : nullptr});
 
   result.delta = scales.delta;
   result.delta_G = scales.delta_G;

@@ -318,8 +318,8 @@ RunFile::RunFile(const std::string& path, MPI_Comm comm, const Network& net, con
     if (bad) throw InputError(fmt::format("{}: cannot reopen the interrupted run file for --restart", partial));
     frames_ = frames;
     // A finished run being continued: its observables are rewritten from the checkpoint's series.
-    // So are its break history and reference network.
-    for (const char* old : {"/observables", kReference, kBreakTime, kSeed})
+    // So are its break history and reference network (and a moving window's history).
+    for (const char* old : {"/observables", kReference, kBreakTime, kSeed, "/window"})
       if (h5::exists(file_, old)) check(H5Ldelete(file_, old, H5P_DEFAULT), std::string("drop the old ") + old);
     auto steps = h5::read_integers(file_, std::string(kPosition) + "/step", partial);
     auto times = h5::read_doubles(file_, std::string(kPosition) + "/time", partial);
@@ -493,6 +493,13 @@ void RunFile::finish(const ObservableSeries& s, const BreakHistory& breaks) {
     h5::write(conn, "break_time", {breaks.break_time.size()}, breaks.break_time.data());
     h5::write(conn, "seed", {breaks.seed.size()}, reinterpret_cast<const std::int8_t*>(breaks.seed.data()));
   }
+  if (const UnrolledHistory* w = breaks.window) {
+    h5::Handle group = h5::create_group(file_, "/window");
+    write_particles(file_, w->reference, "/window/reference");
+    h5::write(group, "bonds", {w->reference.bond_count(), 2}, w->reference.bonds.data()->data());
+    h5::write(group, "break_time", {w->break_time.size()}, w->break_time.data());
+    h5::write(group, "seed", {w->seed.size()}, reinterpret_cast<const std::int8_t*>(w->seed.data()));
+  }
   check(H5Fclose(std::exchange(file_, H5I_INVALID_HID)), "write the run file (closing it failed)");
   scope.reset();
   std::optional<std::string> error;
@@ -509,6 +516,40 @@ void RunFile::finish(const ObservableSeries& s, const BreakHistory& breaks) {
 }
 
 std::string checkpoint_name(const std::string& run_path, int which) { return fmt::format("{}.ckpt{}", run_path, which); }
+
+namespace {
+
+// /checkpoint/window: the shift count, the exchanged energy and momentum, the retired bonds
+// (bond, generation, break step per row; doubles, exact below 2^53).
+void write_window_state(hid_t checkpoint, const WindowState& w) {
+  h5::Handle g = h5::create_group(checkpoint, "window");
+  h5::write_attribute(g, "shifts", w.shifts);
+  const double exchanged[3] = {w.exchanged_energy, w.exchanged_momentum_x, w.exchanged_momentum_y};
+  h5::write(g, "exchanged", {3}, exchanged);
+  std::vector<double> rows;
+  for (const RetiredBond& r : w.retired)
+    rows.insert(rows.end(), {double(r.bond), double(r.generation), double(r.break_step)});
+  h5::write(g, "retired", {w.retired.size(), 3}, rows.data());
+}
+
+WindowState read_window_state(hid_t checkpoint, const std::string& path) {
+  WindowState w;
+  if (!h5::exists(checkpoint, "window")) return w;
+  h5::Handle g = h5::open_group(checkpoint, "window", path);
+  for (const auto& [key, v] : h5::read_attributes(g))
+    if (key == "shifts") w.shifts = v.integer;
+  const auto exchanged = h5::read_doubles(g, "exchanged", path);
+  const auto rows = h5::read_doubles(g, "retired", path);
+  if (exchanged.size() != 3 || rows.size() % 3 != 0)
+    throw InputError(fmt::format("{}: /checkpoint/window needs 3 exchanged values and rows of 3 retired values", path));
+  w.exchanged_energy = exchanged[0], w.exchanged_momentum_x = exchanged[1], w.exchanged_momentum_y = exchanged[2];
+  for (std::size_t k = 0; k < rows.size(); k += 3)
+    w.retired.push_back({static_cast<std::int32_t>(rows[k]), static_cast<std::int32_t>(rows[k + 1]),
+                         static_cast<std::int64_t>(rows[k + 2])});
+  return w;
+}
+
+}  // namespace
 
 void write_checkpoint(const std::string& path, const Checkpoint& c) {
   write_atomically(path, [&](hid_t file) {
@@ -539,6 +580,7 @@ void write_checkpoint(const std::string& path, const Checkpoint& c) {
     h5::write(s, "removed_at_breaks", {k}, c.series.removed_at_breaks.data());
     h5::write(s, "total", {k}, c.series.total.data());
     h5::write(s, "tip_x", {k}, c.series.tip_x.data());
+    write_window_state(g, c.window);
   });
 }
 
@@ -583,6 +625,7 @@ Checkpoint read_checkpoint(const std::string& path) {
   c.series.removed_at_breaks = h5::read_doubles(s, "removed_at_breaks", path);
   c.series.total = h5::read_doubles(s, "total", path);
   c.series.tip_x = h5::read_doubles(s, "tip_x", path);
+  c.window = read_window_state(g, path);
   return c;
 }
 
@@ -611,10 +654,18 @@ RunRecord read_run_record(const std::string& path) {
     if (!h5::exists(file, needed))
       throw InputError(fmt::format("{}: no {}: not the run file of a finished crnfrac fracture run", path, needed));
   RunRecord r;
-  r.reference = read_network(file, path, "/particles/reference");
+  const bool window = h5::exists(file, "/window/break_time");
+  const std::string history = window ? "/window" : "/connectivity";
+  r.reference = read_network(file, path, window ? "/window/reference" : "/particles/reference");
+  if (window) {
+    const auto bonds = h5::read_integers(file, "/window/bonds", path);
+    r.reference.bonds.resize(bonds.size() / 2);
+    for (std::size_t b = 0; b < r.reference.bonds.size(); ++b)
+      r.reference.bonds[b] = {static_cast<std::int32_t>(bonds[2 * b]), static_cast<std::int32_t>(bonds[2 * b + 1])};
+  }
   r.parameters = read_parameters(file, path);
-  r.break_time = h5::read_doubles(file, "/connectivity/break_time", path);
-  for (auto s : h5::read_integers(file, "/connectivity/seed", path)) r.seed.push_back(static_cast<std::uint8_t>(s != 0));
+  r.break_time = h5::read_doubles(file, history + "/break_time", path);
+  for (auto s : h5::read_integers(file, history + "/seed", path)) r.seed.push_back(static_cast<std::uint8_t>(s != 0));
   if (r.break_time.size() != r.reference.bond_count() || r.seed.size() != r.reference.bond_count())
     throw InputError(fmt::format("{}: {} break times and {} seed flags for {} bonds", path, r.break_time.size(),
                                  r.seed.size(), r.reference.bond_count()));

@@ -37,6 +37,9 @@ struct FractureConfig {
                                       // uniform strip, the seed cut after it (the faces spring open)
   double relax_tolerance = 1e-6;
   std::int64_t relax_steps = 100000;
+  double window_length = 0.0;         // moving window (docs/window.md): length of the virtual strip; 0: off
+  double window_ahead = -1.0;         // ... shift when the tip is this close to the right end; < 0: Lx / 2
+  double window_slab = -1.0;          // ... length recycled per shift; < 0: W / 4
   double stop_margin = -1.0;          // stop when the tip is this close to the right end; < 0: W/4
   double arrest_time = 0.0;           // stop when no bond broke for this long after the drive; 0: never
   std::int64_t observe_every = 100;

@@ -27,7 +27,8 @@ struct Observables {
   std::int64_t step = 0;
   double time = 0.0;
   double kinetic = 0.0, potential = 0.0, dissipated = 0.0, removed_at_breaks = 0.0;
-  double total() const { return kinetic + potential + dissipated + removed_at_breaks; }
+  double exchanged = 0.0;  // a moving window's shifts: energy of the slabs taken out minus the fresh ones put in
+  double total() const { return kinetic + potential + dissipated + removed_at_breaks + exchanged; }
   std::int64_t broken_bonds = 0;
   double tip_x = 0.0;  // largest x of a broken bond's reference midpoint (wrapped from tip_origin; 0 if none)
   double momentum_x = 0.0, momentum_y = 0.0;

@@ -15,6 +15,7 @@
 #include "crnfrac/integrator.hpp"
 #include "crnfrac/resistance.hpp"
 #include "crnfrac/sample_io.hpp"
+#include "crnfrac/window.hpp"
 
 namespace crnfrac {
 
@@ -43,6 +44,9 @@ struct BreakHistory {
   // R(t) of the conducting layer (resistance_history), written as /observables/resistance with
   // attributes intact_resistance and the grid (grid_nx, grid_ny, grid_spacing).
   const ResistanceHistory* resistance = nullptr;
+  // A moving-window run: its history as one fixed strip, written as /window/{reference, bonds,
+  // break_time, seed}, which the crack measurements of the file read (docs/window.md).
+  const UnrolledHistory* window = nullptr;
 };
 // Break times from break steps (-1: intact -> +inf).
 std::vector<double> break_times(const std::vector<std::int64_t>& break_step, double dt);
@@ -103,6 +107,7 @@ struct Checkpoint {
   ObservableSeries series;
   hsize_t frames = 0;           // run-file frames written up to this step
   std::string fingerprint;      // the physics of the run; a restart must match it
+  WindowState window;           // a moving window's shifts (none without one)
 };
 
 std::string checkpoint_name(const std::string& run_path, int which);  // which = 0, 1
@@ -113,6 +118,7 @@ Checkpoint read_latest_checkpoint(const std::string& run_path);
 
 // What crack measurements need from a finished run file: the unstrained reference strip, the
 // parameters, each bond's break time (+inf: intact) and seed flag, and the time of the last frame.
+// A moving-window run gives its history as one fixed strip (/window).
 struct RunRecord {
   Network reference;
   Parameters parameters;
