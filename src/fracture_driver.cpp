@@ -595,6 +595,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   result.strain_yy = scales.strain_yy;
   result.c_R_strained = scales.c_R_strained;
   result.steps_run = dyn->step_count() - first_step;
+  if (window) result.window_shifts = window->state().shifts;
   result.seconds = loop;
   result.cpu_seconds = loop_cpu;
   result.resistance = analysis.resistance;

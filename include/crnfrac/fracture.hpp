@@ -79,6 +79,7 @@ struct FractureResult {
   GlobalState state;                // final state (global order)
   bool tip_reached_end = false;
   bool arrested = false;            // stopped by arrest_time
+  std::int64_t window_shifts = 0;   // of a moving window
 };
 
 // Collective over `comm`. `sample` was read from config.sample; `moduli` (B, mu, density) give

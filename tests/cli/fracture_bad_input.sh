@@ -59,6 +59,11 @@ expect_bad "missing sample" "nothere.h5" -- deck.toml --set sample=nothere.h5
 expect_bad "too many ranks" "strips" -- deck.toml --set sample=tiny.h5 --set delta=0.1
 expect_bad "CRN moduli of another model" "measured with k_theta = 1" -- deck.toml --set sample=crn.h5 --set k_theta=0.5
 expect_bad "restart without checkpoint" "no readable checkpoint" -- deck.toml --restart
+expect_bad "negative window" "window_length: -1 must be >= 0" -- deck.toml --set window_length=-1
+expect_bad "window shorter than the strip" "window_length: 300 must be >= the strip length" -- deck.toml --set window_length=300
+expect_bad "window ahead too far" "window_ahead: 400 must be in" -- deck.toml --set window_length=1000 --set window_ahead=400
+expect_bad "window with R(t)" "resistance_every: 10 with a moving window" -- deck.toml --set window_length=1000 --set resistance_every=10
+expect_bad "window with periodic x" "window_length: a moving window needs free ends" -- deck.toml --set window_length=1000 --set periodic_x=true
 
 # A good run for contrast: exit 0, the run file and its XDMF companion, no .partial left.
 rm -f run.h5 run.xmf
