@@ -100,6 +100,47 @@ bool SwitchNetwork::rings_adjacent(std::int32_t r1, std::int32_t r2) const {
   return false;
 }
 
+void SwitchNetwork::ring_neighbours(std::int32_t id, std::vector<std::int32_t>& out) const {
+  const auto& ring = ring_[id];
+  out.clear();
+  for (std::size_t i = 0; i < ring.size(); ++i) {
+    const std::int32_t u = ring[i], v = ring[(i + 1) % ring.size()];
+    out.push_back(ring_left_of(v, slot_of(v, u)));
+  }
+}
+
+CrystalliteCount SwitchNetwork::crystallites_near(std::int32_t b, std::int32_t c) const {
+  std::vector<std::int32_t> near, around, across;
+  auto add = [&](std::int32_t r) {
+    if (std::find(near.begin(), near.end(), r) == near.end()) near.push_back(r);
+  };
+  for (std::int32_t atom : {b, c})
+    for (int slot = 0; slot < 3; ++slot) add(ring_left_of(atom, slot));
+  for (int level = 0, begin = 0; level < 2; ++level) {
+    const int end = static_cast<int>(near.size());
+    for (int k = begin; k < end; ++k) {
+      ring_neighbours(near[k], around);
+      for (std::int32_t q : around) add(q);
+    }
+    begin = end;
+  }
+  auto hexagon = [&](std::int32_t r) { return ring_[r].size() == 6; };
+  auto crystalline = [&](std::int32_t r) {
+    if (!hexagon(r)) return false;
+    ring_neighbours(r, across);
+    return std::all_of(across.begin(), across.end(), hexagon);
+  };
+  CrystalliteCount count;
+  for (std::int32_t r : near) {
+    if (!hexagon(r)) continue;
+    const bool centre = crystalline(r);
+    ring_neighbours(r, around);
+    count.crystalline += centre;
+    count.rings += centre || std::any_of(around.begin(), around.end(), crystalline);
+  }
+  return count;
+}
+
 SwitchVerdict SwitchNetwork::check(std::int32_t atom, int slot, bool left, const SwitchRules& rules, Switch& out) const {
   const std::int32_t b = atom, c = neighbour_[b][slot];
   const int sb = slot, sc = slot_of(c, b);

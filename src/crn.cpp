@@ -209,14 +209,21 @@ SwitchAttempt SwitchMonteCarlo::attempt(std::int32_t atom, int slot, bool left, 
   }
   const double e_before = local_energy(before_, x_before_, box, model_, {});
 
+  // Rules of the pass on the topology alone, checked before relaxing.
   const auto hexagons = [&] { return net_.histogram().size() > 6 ? net_.histogram()[6] : 0; };
   const std::int64_t hexagons_before = hexagons();
+  const bool keep_crystallites = shortening && options_.schedule.long_bond_keep_crystallites;
+  const CrystalliteCount crystals_before = keep_crystallites ? net_.crystallites_near(s.b, s.c) : CrystalliteCount{};
   net_.apply(s);
-  if (acceptance == Acceptance::shortening_keeping_hexagons && hexagons() > hexagons_before) {
+  out.more_hexagons = acceptance == Acceptance::shortening_keeping_hexagons && hexagons() > hexagons_before;
+  if (keep_crystallites && !out.more_hexagons) {
+    const CrystalliteCount after = net_.crystallites_near(s.b, s.c);
+    out.more_crystallite = after.crystalline > crystals_before.crystalline || after.rings > crystals_before.rings;
+  }
+  if (out.more_hexagons || out.more_crystallite) {
     net_.undo();
     for (std::int32_t g : free_) local_of_[g] = -1;
     out.relaxed = false;
-    out.more_hexagons = true;
     return out;
   }
   collect_terms(after_);

@@ -24,6 +24,13 @@ Setter real(double& target) {
   };
 }
 
+Setter boolean(bool& target) {
+  return [&target](const toml::node& node, const std::string& where) {
+    if (!node.is_boolean()) throw InputError(fmt::format("{}: must be true or false", where));
+    target = *node.value<bool>();
+  };
+}
+
 // TOML integers are 64-bit: the range of the target is checked before narrowing, so a value too
 // large for it is refused instead of wrapping around.
 template <typename Int>
@@ -65,7 +72,8 @@ void read_crn_deck(const std::string& path, CrnOptions& o, Model& m) {
         {"quench_attempts", real(s.quench_attempts)},
         {"long_bond_rounds", integer(s.long_bond_rounds)},
         {"long_bond_length", real(s.long_bond_length)},
-        {"long_bond_keep_hexagons", integer(s.long_bond_keep_hexagons)}}},
+        {"long_bond_keep_hexagons", integer(s.long_bond_keep_hexagons)},
+        {"long_bond_keep_crystallites", boolean(s.long_bond_keep_crystallites)}}},
       {"model", {{"a", real(m.a)}, {"k_r", real(m.k_r)}, {"k_theta", real(m.k_theta)}}},
   };
   auto allowed = [&] {

@@ -44,7 +44,8 @@ std::vector<Stage> stages(const CrnOptions& o, std::size_t n_atoms) {
 // Counters that tiles add up (in tile order, so every rank gets the same sums).
 enum Slot {
   kAttempts, kAccepts, kRelaxed, kGaveUp, kCrossing, kOutside, kRelaxSteps, kTileRelaxations, kTileRelaxSteps,
-  kPassTargets, kPassAttempts, kPassAccepted, kPassLengthened, kPassMoreHexagons, kVerdicts, kSlots = kVerdicts + 6
+  kPassTargets, kPassAttempts, kPassAccepted, kPassLengthened, kPassMoreHexagons, kPassMoreCrystallite,
+  kVerdicts, kSlots = kVerdicts + 6
 };
 using Tally = std::array<std::int64_t, kSlots>;
 
@@ -62,16 +63,16 @@ struct Counters {
 // Option values that a resumed run must share with the run that wrote the checkpoint.
 std::string fingerprint(const CrnOptions& o, const Model& m) {
   const CrnSchedule& s = o.schedule;
-  return fmt::format("{} {} {} {} {} {} {:a} {} {:a} {:a} {} {:a} {:a} {:a} {:a} {:a} {:a} {} {:a} {:a} {:a} {} {:a} {} | {:a} {:a} {:a} {:a}",
+  return fmt::format("{} {} {} {} {} {} {:a} {} {:a} {:a} {} {:a} {:a} {:a} {:a} {:a} {:a} {} {:a} {:a} {:a} {} {:a} {} {} | {:a} {:a} {:a} {:a}",
                      o.width, o.length, o.seed, o.rules.min_ring, o.rules.max_ring, o.local_radius,
                      o.local_fire.force_tolerance, o.local_fire.max_steps, o.local_fire.k_soft, o.sweep_attempts,
                      o.global_fire.max_steps, o.global_fire.force_tolerance, o.final_force_tolerance, s.kT_randomise,
                      s.randomise_switches, s.randomise_attempt_limit, s.kT_final, s.cooling_stages, s.stage_attempts,
                      s.quench_attempts, o.local_fire.dt_max, s.long_bond_rounds, s.long_bond_length, s.long_bond_keep_hexagons,
-                     m.a, m.k_r, m.k_theta, m.cos_theta0);
+                     s.long_bond_keep_crystallites, m.a, m.k_r, m.k_theta, m.cos_theta0);
 }
 
-constexpr const char* kCheckpointMagic = "crnfrac-www-checkpoint-2";
+constexpr const char* kCheckpointMagic = "crnfrac-www-checkpoint-3";
 
 template <typename T>
 void put(std::ostream& out, const T& value) { out.write(reinterpret_cast<const char*>(&value), sizeof(T)); }
@@ -384,6 +385,7 @@ Tally Generation::shorten_in_tile(std::span<const std::int32_t> members, double 
           const SwitchAttempt a = mc.attempt(u, net.slot_of(u, v), left, 0.0, 1.0, rules[rule]);
           t[kPassAttempts] += a.relaxed;
           t[kPassMoreHexagons] += a.more_hexagons;
+          t[kPassMoreCrystallite] += a.more_crystallite;
           t[kPassLengthened] += a.lengthened;
           t[kOutside] += a.outside;
           if ((done = a.accepted)) break;
@@ -433,6 +435,7 @@ Parameters figures(const Generation& g, const RelaxResult& final_relax, const Ne
   f["long_bond_pass_accepted"] = k[kPassAccepted];
   f["long_bond_pass_rejected_lengthened"] = k[kPassLengthened];
   f["long_bond_pass_rejected_more_hexagons"] = k[kPassMoreHexagons];
+  f["long_bond_pass_rejected_crystallite"] = k[kPassMoreCrystallite];
   f["longest_bond_before_pass"] = g.longest_before_pass;
   double longest = 0.0;
   for (const Bond& b : torus.bonds) longest = std::max(longest, norm(torus.box.minimum_image(torus.position[b[1]] - torus.position[b[0]])));

@@ -62,6 +62,32 @@ CrnOptions small_options() {
   return o;
 }
 
+// Crystalline hexagons and crystallite rings of the whole network (bond_switch.hpp), counted
+// over every ring afresh.
+CrystalliteCount crystallites_of(const SwitchNetwork& net) {
+  const auto n = static_cast<std::int32_t>(net.ring_count());
+  std::vector<std::vector<std::int32_t>> across(n);
+  for (std::int32_t r = 0; r < n; ++r) net.ring_neighbours(r, across[r]);
+  auto hexagon = [&](std::int32_t r) { return net.ring(r).size() == 6; };
+  std::vector<char> crystalline(n);
+  for (std::int32_t r = 0; r < n; ++r) crystalline[r] = hexagon(r) && std::all_of(across[r].begin(), across[r].end(), hexagon);
+  CrystalliteCount count;
+  for (std::int32_t r = 0; r < n; ++r) {
+    count.crystalline += crystalline[r];
+    count.rings += hexagon(r) && (crystalline[r] || std::any_of(across[r].begin(), across[r].end(),
+                                                                [&](std::int32_t q) { return crystalline[q] != 0; }));
+  }
+  return count;
+}
+
+// An annealed network with many hexagons and some crystallites (no long-bond pass).
+CrnOptions hexagon_rich_options() {
+  CrnOptions o = small_options();
+  o.schedule.randomise_switches = 0.2;
+  o.schedule.long_bond_rounds = 0;
+  return o;
+}
+
 }  // namespace
 
 TEST(BondSwitch, HoneycombMapHasOnlyHexagons) {
@@ -148,6 +174,29 @@ TEST(BondSwitch, TopologicalRejections) {
   EXPECT_GT(seen[static_cast<std::size_t>(SwitchVerdict::ok)], 0);
   EXPECT_GT(seen[static_cast<std::size_t>(SwitchVerdict::small_ring)], 0);
   EXPECT_GT(seen[static_cast<std::size_t>(SwitchVerdict::large_ring)], 0);
+}
+
+// What a switch of b-c does to the crystallite counts near b and c is what it does to the whole
+// network's, for every allowed switch of an annealed network (the pass's rule relies on it).
+TEST(BondSwitch, CrystalliteCountNearASwitchIsTheNetworksChange) {
+  SwitchNetwork net(generate_crn(hexagon_rich_options(), Model{}).torus);
+  const CrystalliteCount start = crystallites_of(net);
+  ASSERT_GT(start.crystalline, 0);
+  int changed = 0;
+  for (std::int32_t atom = 0; atom < static_cast<std::int32_t>(net.atom_count()); ++atom)
+    for (int slot = 0; slot < 3; ++slot)
+      for (bool left : {true, false}) {
+        Switch s;
+        if (net.check(atom, slot, left, SwitchRules{.min_ring = 4, .max_ring = 9}, s) != SwitchVerdict::ok) continue;
+        const CrystalliteCount near = net.crystallites_near(s.b, s.c);
+        net.apply(s);
+        const CrystalliteCount near_after = net.crystallites_near(s.b, s.c), all_after = crystallites_of(net);
+        net.undo();
+        ASSERT_EQ(all_after.crystalline - start.crystalline, near_after.crystalline - near.crystalline) << "switch at atom " << atom;
+        ASSERT_EQ(all_after.rings - start.rings, near_after.rings - near.rings) << "switch at atom " << atom;
+        changed += all_after.rings != start.rings;
+      }
+  EXPECT_GT(changed, 100);
 }
 
 TEST(StoneWales, SingleSwitchEnergyMatchesEsw) {
@@ -311,6 +360,43 @@ TEST(Generate, LongBondPassShortensTheLongestBond) {
   EXPECT_LT(std::get<double>(preferred.figures.at("longest_bond")), std::get<double>(plain.figures.at("longest_bond")) - 0.01);
 }
 
+// The pass's crystallite rule (long_bond_keep_crystallites): every bond switch of an annealed
+// network tried with the pass's acceptance; with the rule no accepted switch adds a crystalline
+// hexagon or a crystallite ring (counted afresh over the whole torus), without it some do.
+TEST(Generate, PassKeepingCrystallitesGrowsNoCrystallite) {
+  const CrnOptions o = hexagon_rich_options();
+  const CrnResult annealed = generate_crn(o, Model{});
+  struct Outcome {
+    int accepted = 0, grew = 0, refused = 0;
+  };
+  auto try_every_switch = [&](bool keep) {
+    CrnOptions rule = o;
+    rule.schedule.long_bond_keep_crystallites = keep;
+    SwitchNetwork net(annealed.torus);
+    SwitchMonteCarlo mc(net, Model{}, rule);
+    Outcome out;
+    CrystalliteCount before = crystallites_of(net);
+    for (std::int32_t atom = 0; atom < static_cast<std::int32_t>(net.atom_count()); ++atom)
+      for (int slot = 0; slot < 3; ++slot)
+        for (bool left : {true, false}) {
+          const SwitchAttempt a = mc.attempt(atom, slot, left, 0.0, 1.0, Acceptance::shortening);
+          out.refused += a.more_crystallite;
+          if (!a.accepted) continue;
+          const CrystalliteCount after = crystallites_of(net);
+          ++out.accepted;
+          out.grew += after.crystalline > before.crystalline || after.rings > before.rings;
+          before = after;
+        }
+    return out;
+  };
+  const Outcome kept = try_every_switch(true), free = try_every_switch(false);
+  EXPECT_GT(free.grew, 0);
+  EXPECT_EQ(free.refused, 0);
+  EXPECT_GT(kept.accepted, 0);
+  EXPECT_GT(kept.refused, 0);
+  EXPECT_EQ(kept.grew, 0);
+}
+
 TEST(Strip, HoneycombSeamCutMakesGripRows) {
   Network net = make_honeycomb({.width = 16, .length = 10, .periodic_y = true});
   const std::size_t bonds = net.bond_count();
@@ -379,6 +465,7 @@ TEST(Options, BuiltInDefaultsAreTheDefaultDeck) {
   EXPECT_EQ(a.cooling_stages, b.cooling_stages);
   EXPECT_EQ(a.long_bond_rounds, b.long_bond_rounds);
   EXPECT_EQ(a.long_bond_keep_hexagons, b.long_bond_keep_hexagons);
+  EXPECT_EQ(a.long_bond_keep_crystallites, b.long_bond_keep_crystallites);
 }
 
 TEST(Options, DeckSetsKnownKeysAndRejectsUnknownOnes) {
@@ -394,6 +481,11 @@ TEST(Options, DeckSetsKnownKeysAndRejectsUnknownOnes) {
   std::ofstream(file) << "[schedule]\nkT_finall = 0.03\n";
   EXPECT_THROW(read_crn_deck(file, o, m), InputError);
   std::ofstream(file) << "[lattice]\nwidth = \"wide\"\n";
+  EXPECT_THROW(read_crn_deck(file, o, m), InputError);
+  std::ofstream(file) << "[schedule]\nlong_bond_keep_crystallites = false\n";
+  read_crn_deck(file, o, m);
+  EXPECT_FALSE(o.schedule.long_bond_keep_crystallites);
+  std::ofstream(file) << "[schedule]\nlong_bond_keep_crystallites = 1\n";  // a switch, not a number
   EXPECT_THROW(read_crn_deck(file, o, m), InputError);
   std::remove(file.c_str());
 }

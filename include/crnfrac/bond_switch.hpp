@@ -25,6 +25,12 @@ struct Switch {
   bool left = true;
 };
 
+// Crystalline hexagons (6-rings whose neighbours are all 6-rings) and crystallite rings
+// (crystalline, or a 6-ring beside a crystalline one), as in rings.hpp.
+struct CrystalliteCount {
+  std::int64_t crystalline = 0, rings = 0;
+};
+
 enum class SwitchVerdict { ok, small_ring, large_ring, duplicate_bond, adjacent_far_rings, degenerate };
 
 class SwitchNetwork {
@@ -53,6 +59,13 @@ public:
   // histogram()[n] = number of n-rings.
   const std::vector<std::int64_t>& histogram() const { return histogram_; }
   bool rings_adjacent(std::int32_t r1, std::int32_t r2) const;
+  // The ring across each edge of ring `id`, in its traversal order.
+  void ring_neighbours(std::int32_t id, std::vector<std::int32_t>& out) const;
+  // The crystallite counts among the rings within two rings of the rings around atoms b and c.
+  // A switch of bond b-c changes the sizes of the four rings around b and c and the adjacency
+  // among them only, so it changes no other ring's status, and that set of rings is the same
+  // before and after it: the change of these counts is the whole network's change.
+  CrystalliteCount crystallites_near(std::int32_t b, std::int32_t c) const;
 
   // Topological checks (docs/crn.md, Algorithm) for the switch of the bond atom -> neighbours(atom)[slot].
   SwitchVerdict check(std::int32_t atom, int slot, bool left, const SwitchRules& rules, Switch& out) const;

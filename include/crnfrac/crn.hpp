@@ -34,6 +34,10 @@ struct CrnSchedule {
   double long_bond_length = 1.06;
   // 1: the pass rejects switches that add 6-rings (keeps P6); 2: it tries those first, then any.
   int long_bond_keep_hexagons = 2;
+  // true: the pass also refuses every switch that adds crystalline hexagons (6-rings whose
+  // neighbours are all 6-rings) or crystallite rings (crystalline, or a 6-ring beside one), so it
+  // cannot grow crystallites (docs/crn.md, Ring analysis).
+  bool long_bond_keep_crystallites = true;
 };
 
 struct CrnOptions {
@@ -83,6 +87,7 @@ struct SwitchAttempt {
   double delta_energy = 0.0; // relaxed local energy change (when relaxed and not given up)
   bool lengthened = false;   // rejected: the region's longest bond did not get shorter (shortening only)
   bool more_hexagons = false;  // rejected before relaxing: the switch adds 6-rings (keeping hexagons only)
+  bool more_crystallite = false;  // rejected before relaxing: it adds crystallite rings (long_bond_keep_crystallites)
   bool outside = false;      // rejected: the region reaches (or relaxed into) atoms outside the zone
   int steps = 0;
 };

@@ -67,7 +67,8 @@ Parameters describe(const CrnOptions& o, const Model& m, const std::string& deck
           {"quench_attempts", s.quench_attempts},
           {"long_bond_rounds", std::int64_t{s.long_bond_rounds}},
           {"long_bond_length", s.long_bond_length},
-          {"long_bond_keep_hexagons", std::int64_t{s.long_bond_keep_hexagons}}};
+          {"long_bond_keep_hexagons", std::int64_t{s.long_bond_keep_hexagons}},
+          {"long_bond_keep_crystallites", std::int64_t{s.long_bond_keep_crystallites}}};
 }
 
 }  // namespace
