@@ -303,8 +303,7 @@ std::unique_ptr<Dynamics> Dynamics::repartitioned(const Network& net, const std:
   const GlobalState state = gather_state();
   auto moved = std::make_unique<Dynamics>(net, angles, partition, params_, frozen, std::span<const Vec2>{}, state.broken, comm_);
   moved->restore(state);  // as a restart does, which gives bitwise the uninterrupted run
-  moved->force_seconds_ = force_seconds_;
-  moved->halo_seconds_ = halo_seconds_;
+  moved->carry_timers(*this);
   return moved;
 }
 

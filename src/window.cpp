@@ -101,6 +101,7 @@ bool MovingWindow::apply(std::unique_ptr<Dynamics>& dyn, const std::vector<Angle
   auto next = std::make_unique<Dynamics>(reference_, angles, partition, params, frozen_, std::span<const Vec2>{},
                                          g.broken, comm);
   next->restore(g);
+  next->carry_timers(*dyn);
   const Observables after = next->observe();
   state_.exchanged_energy += before.total() - after.total();
   state_.exchanged_momentum_x += before.momentum_x - after.momentum_x;

@@ -86,6 +86,12 @@ public:
   const BondKernel& kernel() const { return kernel_; }
   double force_seconds() const { return force_seconds_; }
   double halo_seconds() const { return halo_seconds_; }
+  // A Dynamics rebuilt to go on from `previous` (new cuts, a window's shift) keeps its phase
+  // timers, so the run's timing table and the load balancer see the whole loop.
+  void carry_timers(const Dynamics& previous) {
+    force_seconds_ = previous.force_seconds_;
+    halo_seconds_ = previous.halo_seconds_;
+  }
   std::size_t memory_bytes() const;
 
 private:
