@@ -147,7 +147,7 @@ struct LoadedStrip {
   std::vector<std::uint8_t> open;                          // a moving window's seam bonds at x = 0 (else empty)
 };
 
-// `windowed`: `net` is a window_strip, whose seam bonds are open, neither seed nor driven.
+// `windowed`: `net` is wrapped_into_box(sample), whose seam bonds are open, neither seed nor driven.
 LoadedStrip load_strip(const FractureConfig& config, const Network& net, const RunScales& s, bool windowed = false) {
   LoadedStrip strip{derive_angles(net), grip_mask(net), {}, net, {}, 0, {}};
   apply_affine_strain(strip.start, s.delta);
@@ -495,7 +495,7 @@ FractureResult run_fracture(const FractureConfig& config, const Sample& sample,
   const int ranks = mpi_size(comm);
   RunScales scales = derive_scales(config, sample.network, moduli, comm);
   const bool windowed = config.window_length > 0;
-  const Network net = windowed ? window_strip(sample.network) : config.periodic_x ? sample.network : open_ends(sample.network);
+  const Network net = windowed ? wrapped_into_box(sample.network) : config.periodic_x ? sample.network : open_ends(sample.network);
   const std::string fingerprint = physics_fingerprint(config, scales.delta, sample.network);
   LoadedStrip strip = load_strip(config, net, scales, windowed);
   if (!restart && windowed) {  // the window's start has free ends, as the fixed strip

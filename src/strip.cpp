@@ -51,15 +51,24 @@ std::vector<std::uint8_t> seed_crack(const Network& net, double crack_length) {
   return broken;
 }
 
-Network open_ends(const Network& periodic) {
+Network wrapped_into_box(const Network& periodic) {
   Network net = periodic;
-  const double lx = net.box.length.x;
-  for (auto& p : net.position) p.x = wrap(p.x, lx);
-  net.bonds.clear();
-  for (std::size_t b = 0; b < periodic.bond_count(); ++b) {
-    const Bond& bond = periodic.bonds[b];
-    if (std::abs(net.position[bond[1]].x - net.position[bond[0]].x) < 0.5 * lx) net.bonds.push_back(bond);
-  }
+  for (auto& p : net.position) p.x = wrap(p.x, net.box.length.x);
+  return net;
+}
+
+int x_image(const Network& wrapped, std::size_t b) {
+  const double half = 0.5 * wrapped.box.length.x;
+  const double dx = wrapped.position[wrapped.bonds[b][1]].x - wrapped.position[wrapped.bonds[b][0]].x;
+  return dx > half ? -1 : (dx < -half ? 1 : 0);
+}
+
+Network open_ends(const Network& periodic) {
+  Network net = wrapped_into_box(periodic);
+  std::vector<Bond> inner;
+  for (std::size_t b = 0; b < net.bond_count(); ++b)
+    if (x_image(net, b) == 0) inner.push_back(net.bonds[b]);
+  net.bonds = std::move(inner);
   net.box.periodic[0] = false;
   return net;
 }

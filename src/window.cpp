@@ -4,19 +4,13 @@
 #include <unordered_map>
 
 #include "crnfrac/run_io.hpp"
+#include "crnfrac/strip.hpp"
 
 namespace crnfrac {
 
-Network window_strip(const Network& periodic) {
-  Network net = periodic;
-  for (auto& p : net.position) p.x = wrap(p.x, net.box.length.x);
-  return net;
-}
-
 std::vector<std::uint8_t> seam_bonds(const Network& strip) {
   std::vector<std::uint8_t> open(strip.bond_count());
-  for (std::size_t b = 0; b < open.size(); ++b)
-    open[b] = std::abs(strip.position[strip.bonds[b][1]].x - strip.position[strip.bonds[b][0]].x) > 0.5 * strip.box.length.x;
+  for (std::size_t b = 0; b < open.size(); ++b) open[b] = x_image(strip, b) != 0;
   return open;
 }
 
@@ -24,12 +18,8 @@ MovingWindow::MovingWindow(const Network& strip, std::span<const Vec2> fresh, co
                            WindowState state)
     : strip_(strip), start_(fresh.begin(), fresh.end()), fresh_(fresh.begin(), fresh.end()), geometry_(geometry),
       state_(std::move(state)), frozen_(strip.atom_count()) {
-  const double lx = strip_.box.length.x;
   image_.resize(strip_.bond_count());
-  for (std::size_t b = 0; b < image_.size(); ++b) {
-    const double dx = strip_.position[strip_.bonds[b][1]].x - strip_.position[strip_.bonds[b][0]].x;
-    image_[b] = dx > 0.5 * lx ? -1 : (dx < -0.5 * lx ? 1 : 0);
-  }
+  for (std::size_t b = 0; b < image_.size(); ++b) image_[b] = static_cast<std::int8_t>(x_image(strip_, b));
   gen_ = generations(state_.shifts);
   place_reference();
 }

@@ -32,6 +32,11 @@ void apply_affine_strain(Network& net, double delta);
 std::vector<std::uint8_t> seed_crack(const Network& net, double crack_length);
 // One flag per atom: 1 for a grip atom.
 std::vector<std::uint8_t> grip_mask(const Network& net);
+// The periodic sample with every x wrapped into [0, Lx); bonds and box unchanged.
+Network wrapped_into_box(const Network& periodic);
+// For x wrapped into [0, Lx): the periodic image of bond b's second atom relative to its first,
+// -1 (+1) when the bond closes the x boundary with its second atom at the right (left) end, else 0.
+int x_image(const Network& wrapped, std::size_t b);
 // The strip with free left and right ends: drops the bonds that close the periodic x boundary
 // and makes x non-periodic (positions are wrapped into [0, Lx) first).
 Network open_ends(const Network& periodic);

@@ -51,15 +51,14 @@ struct UnrolledHistory {
   std::vector<std::uint8_t> seed;
 };
 
-// The strip a window run starts from: the periodic sample with x wrapped into [0, Lx) and every
-// bond kept (the seam bonds at x = 0 are opened by broken flags).
-Network window_strip(const Network& periodic);
-// One flag per bond of a window_strip: 1 for the bonds across x = 0, the seam at the start.
+// A window run starts from wrapped_into_box(sample) (strip.hpp), every bond kept; the seam bonds at
+// x = 0 are opened by broken flags.
+// One flag per bond of such a strip: 1 for the bonds across x = 0, the seam at the start.
 std::vector<std::uint8_t> seam_bonds(const Network& strip);
 
 class MovingWindow {
 public:
-  // `strip` from window_strip; `fresh` the state recycled material takes (the uniformly strained
+  // `strip` from wrapped_into_box(sample); `fresh` the state recycled material takes (the uniformly strained
   // strip: affine, or relaxed periodic without a seam). Until set_start, the start is `fresh`.
   MovingWindow(const Network& strip, std::span<const Vec2> fresh, const WindowGeometry& geometry, WindowState state = {});
   void set_start(std::span<const Vec2> start);  // the run's t = 0 positions (the buffer's in the fresh state)
