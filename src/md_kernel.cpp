@@ -40,9 +40,11 @@ constexpr std::size_t kBlock = 16;
 // such vectors with the same offsets form one piece. A piece that began or ended inside a vector
 // loaded and stored across cache lines and ended in scalar entries (a honeycomb whose runs were
 // cut at entry 71 of each chunk ran 1.2x slower, at entry 64 1.01x), so a vector where a run ends
-// instead blends the vectors of its runs (one row, up to kMaxRuns runs) or gathers.
+// instead blends the vectors of its runs (one row, up to kMaxRuns runs) or gathers. `bound` is
+// the length of the array the index points into (a run's vector must load within it). `blocks`,
+// if given, replaces the chunks: chunk c spans entries [blocks[c], blocks[c + 1]).
 OffsetPieces constant_offset_pieces(const std::vector<std::int32_t>& index, std::size_t length, std::size_t row0,
-                                    std::size_t rows) {
+                                    std::size_t rows, std::size_t bound, const std::vector<std::size_t>* blocks = nullptr) {
   using Piece = OffsetPieces::Piece;
   OffsetPieces out;
   auto offset = [&](std::size_t r, std::size_t i) {
@@ -57,7 +59,7 @@ OffsetPieces constant_offset_pieces(const std::vector<std::int32_t>& index, std:
       const std::int32_t o = offset(0, first + j);
       if (runs > 0 && o == piece.offset[runs - 1]) continue;
       const std::int64_t lowest = static_cast<std::int64_t>(first) + piece.begin + o;
-      if (runs == OffsetPieces::kMaxRuns || lowest < 0 || lowest + (piece.end - piece.begin) > static_cast<std::int64_t>(length))
+      if (runs == OffsetPieces::kMaxRuns || lowest < 0 || lowest + (piece.end - piece.begin) > static_cast<std::int64_t>(bound))
         return false;
       if (runs > 0) piece.run_end[runs - 1] = j;
       piece.offset[runs++] = o;
@@ -76,9 +78,11 @@ OffsetPieces constant_offset_pieces(const std::vector<std::int32_t>& index, std:
     }
     return true;
   };
-  for (std::size_t first = 0; first < length; first += kChunk) {
+  const std::size_t chunks = blocks ? blocks->size() - 1 : (length + kChunk - 1) / kChunk;
+  for (std::size_t c = 0; c < chunks; ++c) {
+    const std::size_t first = blocks ? (*blocks)[c] : c * kChunk;
+    const std::size_t size = (blocks ? (*blocks)[c + 1] : std::min(length, first + kChunk)) - first;
     out.chunk_start.push_back(static_cast<std::int32_t>(out.pieces.size()));
-    const std::size_t size = std::min(length, first + kChunk) - first;
     for (std::size_t begin = 0; begin < size; begin += kBlock) {
       Piece piece{static_cast<std::int32_t>(begin), static_cast<std::int32_t>(std::min(size, begin + kBlock)), {}, 1, {}};
       std::fill(std::begin(piece.offset), std::end(piece.offset), OffsetPieces::kGathered);
@@ -233,8 +237,69 @@ BondKernel::BondKernel(const Network& reference, const std::vector<Angle>& angle
     ++ghost_free;
   }
   ghost_free_end_ = ghost_free / kChunk * kChunk;
-  for (std::size_t k = 0; k < slots; ++k) neighbour_pieces_.push_back(constant_offset_pieces(neighbour_, nl, k, 1));
-  gather_pieces_ = constant_offset_pieces(gather_entry_, static_cast<std::size_t>(owned), 0, slots);
+  for (std::size_t k = 0; k < slots; ++k) neighbour_pieces_.push_back(constant_offset_pieces(neighbour_, nl, k, 1, nl));
+  gather_pieces_ = constant_offset_pieces(gather_entry_, static_cast<std::size_t>(owned), 0, slots, slots * nl + 1);
+  if (p_.layout == KernelLayout::bond_once) build_bond_list();
+}
+
+void BondKernel::build_bond_list() {
+  const std::size_t nl = local_, slots = static_cast<std::size_t>(slots_);
+  // The atoms whose slots the vertex pass reads: those in the pass and the rest of its last chunk
+  // (far ghosts, whose results nothing uses; their slots must still hold their live bonds).
+  const auto in_pass = std::min(nl, (static_cast<std::size_t>(domain_.owned + domain_.near_ghosts) + kChunk - 1) / kChunk * kChunk);
+  BondList& list = list_;
+  list.read.assign(slots * nl, 0);
+  list.flip.assign(slots * nl, 0);
+  std::vector<std::int32_t> first, second;
+  auto add = [&](std::int32_t a, std::int32_t b, std::size_t e) {
+    first.push_back(a);
+    second.push_back(b);
+    list.image_x.push_back(e == SIZE_MAX ? 1 : image_x_[e]);
+    list.image_y.push_back(e == SIZE_MAX ? 0 : image_y_[e]);
+    list.bond.push_back(e == SIZE_MAX ? -1 : slot_bond_[e]);
+    list.live.push_back(e == SIZE_MAX ? 0 : live_[e]);
+  };
+  auto stored_here = [&](std::size_t v, std::size_t e) {
+    const auto n = static_cast<std::size_t>(neighbour_[e]);
+    return n >= in_pass || v < n;
+  };
+  const auto padding = static_cast<std::int32_t>(first.size());
+  add(0, 0, SIZE_MAX);
+  // Block c: the elements stored at the atoms of chunk c, by slot row, then atom. The vertex pass
+  // evaluates it just before chunk c, whose other elements are at lower atoms: all in cache.
+  for (std::size_t chunk_first = 0; chunk_first < in_pass; chunk_first += kChunk) {
+    list.block.push_back(chunk_first == 0 ? 0 : first.size());
+    for (std::size_t k = 0; k < slots; ++k)
+      for (std::size_t v = chunk_first; v < std::min(in_pass, chunk_first + kChunk); ++v) {
+        const std::size_t e = k * nl + v;
+        if (slot_bond_[e] < 0 || !stored_here(v, e)) continue;
+        list.read[e] = static_cast<std::int32_t>(first.size());
+        add(static_cast<std::int32_t>(v), neighbour_[e], e);
+      }
+  }
+  list.block.push_back(first.size());
+  // The other end of each bond reads the element of its lower end: the slot there of the same bond.
+  for (std::size_t k = 0; k < slots; ++k)
+    for (std::size_t v = 0; v < in_pass; ++v) {
+      const std::size_t e = k * nl + v;
+      if (slot_bond_[e] < 0) {
+        list.read[e] = padding;
+        continue;
+      }
+      if (stored_here(v, e)) continue;
+      const auto n = static_cast<std::size_t>(neighbour_[e]);
+      for (std::size_t l = 0; l < slots; ++l)
+        if (slot_bond_[l * nl + n] == slot_bond_[e]) list.read[e] = list.read[l * nl + n];
+      list.flip[e] = 1;
+    }
+  const std::size_t size = first.size();
+  list.atoms = std::move(first);
+  list.atoms.insert(list.atoms.end(), second.begin(), second.end());
+  list.pieces = constant_offset_pieces(list.atoms, size, 0, 2, nl, &list.block);
+  for (std::size_t k = 0; k < slots; ++k) list.read_pieces.push_back(constant_offset_pieces(list.read, nl, k, 1, size));
+  for (auto* row : {&list.ex, &list.ey, &list.iu, &list.lu, &list.bf, &list.pw}) row->assign(size, 0.0);
+  if (p_.damp_angles)
+    for (auto* row : {&list.wx, &list.wy}) row->assign(size, 0.0);
 }
 
 namespace {
@@ -283,13 +348,13 @@ struct alignas(64) ChunkBonds {
   double sx[kChunk], sy[kChunk];        // self force
 };
 
-// The bonds of one slot of m atoms from `first` (their slot entries from e0), into the chunk rows
-// from ex etc.: break check, spring + dashpot force along the unit bond vector, dashpot power,
-// 1/r and liveness (and relative velocities) for the angle loop. Each quantity goes to the chunk
-// once: the loop is bound by its loads and stores, not by its arithmetic. Returns the slots that
-// died.
-template <bool Damped, bool PeriodicY, typename Neighbour>
-std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighbour neighbour,
+// The bonds of one slot of m atoms (their own values through `self`, their slot entries from e0),
+// into the chunk rows from ex etc.: break check, spring + dashpot force along the unit bond
+// vector, dashpot power, 1/r and liveness (and relative velocities) for the angle loop. Each
+// quantity goes to the chunk once: the loop is bound by its loads and stores, not by its
+// arithmetic. Returns the slots that died. The bond-once pass runs the same code over its list.
+template <bool Damped, bool PeriodicY, typename Self, typename Neighbour>
+std::int64_t slot_bonds(std::size_t m, Self self, std::size_t e0, Neighbour neighbour,
                         const double* __restrict x, const double* __restrict y, const double* __restrict vx,
                         const double* __restrict vy, const std::int32_t* __restrict image_x,
                         const std::int32_t* __restrict image_y, std::int32_t* __restrict live, const Coefficients& c,
@@ -297,12 +362,12 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
                         double* __restrict bf, double* __restrict pw, double* __restrict wx, double* __restrict wy) {
   std::int64_t died = 0;
   for (std::size_t j = 0; j < m; ++j) {
-    const std::size_t v = first + j, e = e0 + j;
+    const std::size_t e = e0 + j;
     // A strip (y not periodic) has no image shifts along y: a load and a conversion less per bond
     // (1.06x on the CRN, whose bond loop is bound by its loads).
-    const double dx = PeriodicY ? neighbour(x, j) - x[v] + (image_x[e] * c.lx + image_y[e] * c.tilt)
-                                : neighbour(x, j) - x[v] + image_x[e] * c.lx;
-    const double dy = PeriodicY ? neighbour(y, j) - y[v] + image_y[e] * c.ly : neighbour(y, j) - y[v];
+    const double dx = PeriodicY ? neighbour(x, j) - self(x, j) + (image_x[e] * c.lx + image_y[e] * c.tilt)
+                                : neighbour(x, j) - self(x, j) + image_x[e] * c.lx;
+    const double dy = PeriodicY ? neighbour(y, j) - self(y, j) + image_y[e] * c.ly : neighbour(y, j) - self(y, j);
     const double r2 = dx * dx + dy * dy;
     const double was = live[e];
     const double now = r2 > c.eps2 ? 0.0 : was;
@@ -311,7 +376,7 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
     const double inv_r = inverse_sqrt(r2);
     const double r = r2 * inv_r;
     const double ux = dx * inv_r, uy = dy * inv_r;
-    const double dvx = neighbour(vx, j) - vx[v], dvy = neighbour(vy, j) - vy[v];
+    const double dvx = neighbour(vx, j) - self(vx, j), dvy = neighbour(vy, j) - self(vy, j);
     const double rdot = ux * dvx + uy * dvy;
     ex[j] = ux;
     ey[j] = uy;
@@ -324,55 +389,151 @@ std::int64_t slot_bonds(std::size_t m, std::size_t first, std::size_t e0, Neighb
   return died;
 }
 
-// Vertex pass over the local atoms. At every atom v: the break check, spring and dashpot of each
-// bond slot; the angle forces k_theta (c - c0 [+ eta dc/dt]) dc/dr on each of its neighbours
-// (push), summed over the slot pairs in order; the force on v itself (its bond forces in slot
-// order, minus its angles' end forces in pair order; owned v only) and the dashpot power (half of
-// each bond's: its other end counts the other half). Owned atoms and ghosts run through the same
-// code: a ghost's pushes must be bitwise those its owner computes, and a separately compiled
-// variant may contract multiply-adds differently. Chunks in which slots died are added to
-// dead_chunks.
-//
-// The atoms go in chunks that fit the L1 cache: one loop per slot evaluates the bonds of the
-// whole chunk, then one loop evaluates all angles of every atom, reading the bonds back from the
-// chunk and holding the pushes and the self force in registers until each is stored once.
-// Bonds and angles in one loop would hold too many values per atom for the vector registers
-// (GCC spilled most of them).
+// Calls bonds(k, j0, e, m, source) for every piece of slot row k of the chunk of atoms from
+// `first` (entries j0 .. j0 + m of the chunk, slot entries from e), for every slot k, with
+// `source` the piece's accessor through `index` (into neighbours' values or list elements);
+// returns the sum of what the calls return (the slots that died).
+template <int S, typename Bonds>
+[[gnu::always_inline]] inline std::int64_t for_each_slot_piece(std::size_t chunk, std::size_t first, std::size_t nl,
+                                                               const OffsetPieces* __restrict pieces,
+                                                               const std::int32_t* __restrict index, Bonds bonds) {
+  std::int64_t died = 0;
+#pragma GCC unroll 4
+  for (int k = 0; k < S; ++k) {
+    const std::size_t e0 = k * nl + first;
+    const OffsetPieces& row = pieces[k];
+    for (std::int32_t p = row.chunk_start[chunk]; p < row.chunk_start[chunk + 1]; ++p) {
+      const OffsetPieces::Piece& piece = row.pieces[p];
+      const std::size_t j0 = piece.begin, m = piece.end - j0;
+      const std::int64_t at = static_cast<std::int64_t>(first + j0);
+      if (piece.offset[0] == OffsetPieces::kGathered)
+        died += bonds(k, j0, e0 + j0, m, Gathered{index + e0 + j0});
+      else if (piece.runs == 1)
+        died += bonds(k, j0, e0 + j0, m, Offset{at + piece.offset[0]});
+      else
+        died += bonds(k, j0, e0 + j0, m,
+                      Blended{at + piece.offset[0], at + piece.offset[1], at + piece.offset[2],
+                              piece.run_end[0] - piece.begin, piece.run_end[1] - piece.begin});
+    }
+  }
+  return died;
+}
+
+// The bond loops of the vertex pass for the per-atom layout: the bonds of every slot of the chunk
+// of atoms from `first`. Returns the slots that died.
 template <int S, bool Damped, bool PeriodicY>
-void vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t owned, const double* __restrict x, const double* __restrict y,
-                const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict nbr,
-                const OffsetPieces* __restrict pieces, const std::int32_t* __restrict image_x,
-                const std::int32_t* __restrict image_y, std::int32_t* __restrict live,
-                const std::int32_t* __restrict present, const Coefficients c, double* __restrict fx,
-                double* __restrict fy, double* __restrict push_x, double* __restrict push_y,
-                double* __restrict work, std::vector<std::int32_t>& dead_chunks) {
+std::int64_t chunk_slot_bonds(ChunkBonds<S>& ch, std::size_t chunk, std::size_t first, std::size_t nl,
+                              const double* __restrict x, const double* __restrict y, const double* __restrict vx,
+                              const double* __restrict vy, const std::int32_t* __restrict nbr,
+                              const OffsetPieces* __restrict pieces, const std::int32_t* __restrict image_x,
+                              const std::int32_t* __restrict image_y, std::int32_t* __restrict live, const Coefficients c) {
+  return for_each_slot_piece<S>(chunk, first, nl, pieces, nbr, [&](int k, std::size_t j0, std::size_t e, std::size_t m, auto neighbour) {
+    return slot_bonds<Damped, PeriodicY>(m, Offset{static_cast<std::int64_t>(first + j0)}, e, neighbour, x, y, vx, vy,
+                                         image_x, image_y, live, c, ch.ex[k] + j0, ch.ey[k] + j0, ch.iu[k] + j0,
+                                         ch.lu[k] + j0, ch.bf[k] + j0, ch.pw[k] + j0, ch.wx[k] + j0, ch.wy[k] + j0);
+  });
+}
+
+// What the bond-once pass computed, per element of its list.
+struct BondRows {
+  const double *__restrict ex, *__restrict ey, *__restrict iu, *__restrict lu, *__restrict bf, *__restrict pw,
+      *__restrict wx, *__restrict wy;
+};
+
+// The bond loop of the bond-once pass over block `chunk` of the list (from element `first`): the
+// same slot_bonds, from each element's first atom to its second.
+template <bool Damped, bool PeriodicY>
+void list_bonds(std::size_t chunk, std::size_t first, const std::int32_t* __restrict atoms, std::size_t size,
+                const OffsetPieces& pieces, const double* __restrict x, const double* __restrict y,
+                const double* __restrict vx, const double* __restrict vy, const std::int32_t* __restrict image_x,
+                const std::int32_t* __restrict image_y, std::int32_t* __restrict live, const Coefficients c,
+                double* __restrict ex, double* __restrict ey, double* __restrict iu, double* __restrict lu,
+                double* __restrict bf, double* __restrict pw, double* __restrict wx, double* __restrict wy) {
+  for (std::int32_t p = pieces.chunk_start[chunk]; p < pieces.chunk_start[chunk + 1]; ++p) {
+    const OffsetPieces::Piece& piece = pieces.pieces[p];
+    const std::size_t i = first + piece.begin;
+    auto bonds = [&](auto self, auto neighbour) {
+      slot_bonds<Damped, PeriodicY>(piece.end - piece.begin, self, i, neighbour, x, y, vx, vy, image_x, image_y, live, c,
+                                    ex + i, ey + i, iu + i, lu + i, bf + i, pw + i, wx + (Damped ? i : 0),
+                                  wy + (Damped ? i : 0));  // (wx, wy: empty unless damped)
+    };
+    const auto at = static_cast<std::int64_t>(i);
+    if (piece.offset[0] == OffsetPieces::kGathered)
+      bonds(Gathered{atoms + i}, Gathered{atoms + size + i});
+    else
+      bonds(Offset{at + piece.offset[0]}, Offset{at + piece.offset[1]});
+  }
+}
+
+// One slot's bonds of m atoms (slot entries from e0) read from the bond-once list through
+// `element`, negated where the atom is the element's second: 0 - u is what that end computes
+// from the exactly negated separation (+0 where it is zero). Returns the slots that died.
+template <bool Damped, typename Element>
+std::int64_t read_bonds(std::size_t m, std::size_t e0, Element element, const double* __restrict b_ex,
+                        const double* __restrict b_ey, const double* __restrict b_iu, const double* __restrict b_lu,
+                        const double* __restrict b_bf, const double* __restrict b_pw, const double* __restrict b_wx,
+                        const double* __restrict b_wy, const std::int32_t* __restrict flip, std::int32_t* __restrict live,
+                        double* __restrict ex, double* __restrict ey, double* __restrict iu, double* __restrict lu,
+                        double* __restrict bf, double* __restrict pw, double* __restrict wx, double* __restrict wy) {
+  std::int64_t died = 0;
+  for (std::size_t j = 0; j < m; ++j) {
+    const std::size_t e = e0 + j;
+    const bool second = flip[e] != 0;
+    const double ux = element(b_ex, j), uy = element(b_ey, j), now = element(b_lu, j);
+    ex[j] = second ? 0.0 - ux : ux;
+    ey[j] = second ? 0.0 - uy : uy;
+    iu[j] = element(b_iu, j);
+    lu[j] = now;
+    bf[j] = element(b_bf, j);
+    pw[j] = element(b_pw, j);
+    if constexpr (Damped) {
+      const double dvx = element(b_wx, j), dvy = element(b_wy, j);
+      wx[j] = second ? 0.0 - dvx : dvx;
+      wy[j] = second ? 0.0 - dvy : dvy;
+    }
+    const double was = live[e];
+    live[e] = now != 0.0;
+    died += was != now;
+  }
+  return died;
+}
+
+// The bond loops of the vertex pass for the bond-once layout: every slot's bonds read from the list.
+template <int S, bool Damped>
+std::int64_t chunk_read_bonds(ChunkBonds<S>& ch, std::size_t chunk, std::size_t first, std::size_t nl,
+                              const BondRows& rows, const std::int32_t* __restrict read,
+                              const std::int32_t* __restrict flip, const OffsetPieces* __restrict pieces,
+                              std::int32_t* __restrict live) {
+  return for_each_slot_piece<S>(chunk, first, nl, pieces, read, [&](int k, std::size_t j0, std::size_t e, std::size_t m, auto element) {
+    return read_bonds<Damped>(m, e, element, rows.ex, rows.ey, rows.iu, rows.lu, rows.bf, rows.pw, rows.wx, rows.wy, flip,
+                              live, ch.ex[k] + j0, ch.ey[k] + j0, ch.iu[k] + j0, ch.lu[k] + j0, ch.bf[k] + j0,
+                              ch.pw[k] + j0, ch.wx[k] + j0, ch.wy[k] + j0);
+  });
+}
+
+// Vertex pass over the local atoms. At every atom v: the break check, spring and dashpot of each
+// bond slot (fill_bonds: evaluated here, or read from the bond-once list); the angle forces
+// k_theta (c - c0 [+ eta dc/dt]) dc/dr on each of its neighbours (push), summed over the slot
+// pairs in order; the force on v itself (its bond forces in slot order, minus its angles' end
+// forces in pair order; owned v only) and the dashpot power (half of each bond's: its other end
+// counts the other half). Owned atoms and ghosts run through the same code: a ghost's pushes must
+// be bitwise those its owner computes, and a separately compiled variant may contract
+// multiply-adds differently. Chunks in which slots died are added to dead_chunks.
+//
+// The atoms go in chunks that fit the L1 cache: one loop per slot fills the bonds of the whole
+// chunk, then one loop evaluates all angles of every atom, reading the bonds back from the chunk
+// and holding the pushes and the self force in registers until each is stored once. Bonds and
+// angles in one loop would hold too many values per atom for the vector registers (GCC spilled
+// most of them).
+template <int S, bool Damped, typename FillBonds>
+void vertex_pass(std::size_t begin, std::size_t end, std::size_t nl, std::size_t owned,
+                 const std::int32_t* __restrict present, const Coefficients c, double* __restrict fx,
+                 double* __restrict fy, double* __restrict push_x, double* __restrict push_y, double* __restrict work,
+                 std::vector<std::int32_t>& dead_chunks, FillBonds fill_bonds) {
   ChunkBonds<S> ch;
   for (std::size_t chunk = begin / kChunk, first = begin; first < end; ++chunk, first += kChunk) {
     const std::size_t m = std::min(kChunk, end - first);
-    std::int64_t died = 0;
-#pragma GCC unroll 4
-    for (int k = 0; k < S; ++k) {
-      const std::size_t e0 = k * nl + first;
-      const OffsetPieces& row = pieces[k];
-      for (std::int32_t p = row.chunk_start[chunk]; p < row.chunk_start[chunk + 1]; ++p) {
-        const OffsetPieces::Piece& piece = row.pieces[p];
-        const std::size_t j0 = piece.begin;
-        auto bonds = [&](auto neighbour) {
-          return slot_bonds<Damped, PeriodicY>(piece.end - j0, first + j0, e0 + j0, neighbour, x, y, vx, vy, image_x, image_y, live, c,
-                                    ch.ex[k] + j0, ch.ey[k] + j0, ch.iu[k] + j0, ch.lu[k] + j0, ch.bf[k] + j0,
-                                    ch.pw[k] + j0, ch.wx[k] + j0, ch.wy[k] + j0);
-        };
-        const std::int64_t at = static_cast<std::int64_t>(first + j0);
-        if (piece.offset[0] == OffsetPieces::kGathered)
-          died += bonds(Gathered{nbr + e0 + j0});
-        else if (piece.runs == 1)
-          died += bonds(Offset{at + piece.offset[0]});
-        else
-          died += bonds(Blended{at + piece.offset[0], at + piece.offset[1], at + piece.offset[2],
-                                piece.run_end[0] - piece.begin, piece.run_end[1] - piece.begin});
-      }
-    }
-    if (died) dead_chunks.push_back(static_cast<std::int32_t>(chunk));
+    if (fill_bonds(ch, chunk, first)) dead_chunks.push_back(static_cast<std::int32_t>(chunk));
     const std::int32_t* __restrict chunk_present = present + first;
     double* __restrict chunk_work = work + first;
     double *__restrict chunk_push_x = push_x + first, *__restrict chunk_push_y = push_y + first;
@@ -491,16 +652,36 @@ int BondKernel::compute(const AtomState& s, std::span<double> fx, std::span<doub
   const Coefficients c{box_.length.x, box_.length.y, box_.tilt, m.k_r, m.a, p_.eta * m.k_r,
                        p_.breaking ? m.eps() * m.eps() : INFINITY, m.k_theta, m.cos_theta0, p_.eta};
   const std::size_t nl = local_, owned = static_cast<std::size_t>(domain_.owned);
+  const std::size_t in_pass = owned + static_cast<std::size_t>(domain_.near_ghosts);  // (the far ghosts' angles act on ghosts only)
   auto run = [&]<int S, bool Damped, bool PeriodicY>() {
-    auto pass = [&](std::size_t begin, std::size_t end) {
-      return vertex_pass<S, Damped, PeriodicY>(begin, end, nl, owned, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(),
-                                    neighbour_.data(), neighbour_pieces_.data(), image_x_.data(), image_y_.data(),
-                                    live_.data(), present_.data(), c, fx.data(), fy.data(), push_x_.data(),
-                                    push_y_.data(), work_.data(), dead_chunks_);
+    auto pass = [&](std::size_t begin, std::size_t end, auto fill_bonds) {
+      vertex_pass<S, Damped>(begin, end, nl, owned, present_.data(), c, fx.data(), fy.data(), push_x_.data(),
+                             push_y_.data(), work_.data(), dead_chunks_, fill_bonds);
     };
-    pass(0, ghost_free_end_);
-    if (ghosts_ready) ghosts_ready();
-    pass(ghost_free_end_, owned + static_cast<std::size_t>(domain_.near_ghosts));  // (the far ghosts' angles act on ghosts only)
+    if (p_.layout == KernelLayout::per_atom) {
+      auto slots = [&](ChunkBonds<S>& ch, std::size_t chunk, std::size_t first) {
+        return chunk_slot_bonds<S, Damped, PeriodicY>(ch, chunk, first, nl, s.x.data(), s.y.data(), s.vx.data(), s.vy.data(),
+                                                      neighbour_.data(), neighbour_pieces_.data(), image_x_.data(),
+                                                      image_y_.data(), live_.data(), c);
+      };
+      pass(0, ghost_free_end_, slots);
+      if (ghosts_ready) ghosts_ready();
+      pass(ghost_free_end_, in_pass, slots);
+    } else {
+      BondList& b = list_;
+      const BondRows rows{b.ex.data(), b.ey.data(), b.iu.data(), b.lu.data(), b.bf.data(), b.pw.data(), b.wx.data(), b.wy.data()};
+      auto bonds_then_read = [&](ChunkBonds<S>& ch, std::size_t chunk, std::size_t first) {
+        list_bonds<Damped, PeriodicY>(chunk, b.block[chunk], b.atoms.data(), b.size(), b.pieces, s.x.data(), s.y.data(),
+                                      s.vx.data(), s.vy.data(), b.image_x.data(), b.image_y.data(), b.live.data(), c,
+                                      b.ex.data(), b.ey.data(), b.iu.data(), b.lu.data(), b.bf.data(), b.pw.data(),
+                                      b.wx.data(), b.wy.data());
+        return chunk_read_bonds<S, Damped>(ch, chunk, first, nl, rows, b.read.data(), b.flip.data(), b.read_pieces.data(),
+                                           live_.data());
+      };
+      pass(0, ghost_free_end_, bonds_then_read);
+      if (ghosts_ready) ghosts_ready();
+      pass(ghost_free_end_, in_pass, bonds_then_read);
+    }
     gather<S>(owned, gather_entry_.data(), gather_pieces_, push_x_.data(),
               push_y_.data(), fx.data(), fy.data());
   };
@@ -596,6 +777,7 @@ LocalEnergy BondKernel::energy(const AtomState& s) const {
 void BondKernel::set_broken(std::span<const std::uint8_t> local_broken) {
   for (std::size_t b = 0; b < broken_.size(); ++b) broken_[b] = local_broken[b] != 0;
   for (std::size_t e = 0; e < live_.size(); ++e) live_[e] = slot_bond_[e] >= 0 && !broken_[slot_bond_[e]];
+  for (std::size_t i = 0; i < list_.size(); ++i) list_.live[i] = list_.bond[i] >= 0 && !broken_[list_.bond[i]];
 }
 
 std::int64_t BondKernel::broken_counted() const {
@@ -636,9 +818,21 @@ std::size_t BondKernel::memory_bytes() const {
   auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
   std::size_t pieces = gather_pieces_.memory_bytes();
   for (const auto& p : neighbour_pieces_) pieces += p.memory_bytes();
-  return pieces + bytes(neighbour_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
+  return pieces + list_.memory_bytes() + bytes(neighbour_) + bytes(image_x_) + bytes(image_y_) + bytes(live_) + bytes(slot_bond_) + bytes(present_) +
          bytes(push_x_) + bytes(push_y_) + bytes(gather_entry_) + bytes(work_) + removed_.size() * 32 + bytes(broken_) + bytes(bond_counted_) +
          bytes(last_breaks_) + bytes(dead_chunks_);
 }
+
+std::size_t BondKernel::BondList::memory_bytes() const {
+  auto bytes = [](const auto& v) { return v.capacity() * sizeof(v[0]); };
+  std::size_t total = pieces.memory_bytes();
+  for (const auto& p : read_pieces) total += p.memory_bytes();
+  for (const auto* row : {&ex, &ey, &iu, &lu, &bf, &pw, &wx, &wy}) total += bytes(*row);
+  for (const auto* row : {&atoms, &image_x, &image_y, &live, &bond, &read, &flip}) total += bytes(*row);
+  total += bytes(block);
+  return total;
+}
+
+const char* layout_name(KernelLayout layout) { return layout == KernelLayout::bond_once ? "bond-once" : "per-atom"; }
 
 }  // namespace crnfrac

@@ -1,5 +1,6 @@
-// The fast kernel against the reference evaluate(), the break rule, and the integrator's
-// conservation laws (energy at eta = 0 with O(dt^2) error, the eta > 0 energy balance, momentum).
+// The fast kernel (both layouts) against the reference evaluate() and finite differences of the
+// energy, the break rule, and the integrator's conservation laws (energy at eta = 0 with O(dt^2)
+// error, the eta > 0 energy balance, momentum).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -57,8 +58,9 @@ double max_difference(const std::vector<Vec2>& a, const std::vector<Vec2>& b) {
 
 // In index order the neighbours load contiguously (constant-offset pieces); renumbered at random,
 // every neighbour is gathered. A strip and a torus (image shifts along y too) take different
-// kernel variants. All must give the reference forces.
+// kernel variants. All must give the reference forces, in both layouts.
 TEST(MdKernel, ForcesMatchReferenceEvaluate) {
+  for (const KernelLayout layout : {KernelLayout::per_atom, KernelLayout::bond_once})
   for (const bool torus : {false, true})
   for (const bool renumbered : {false, true}) {
     Network net = honeycomb(16, 24, torus);  // (a torus needs a multiple of 4 levels)
@@ -68,6 +70,7 @@ TEST(MdKernel, ForcesMatchReferenceEvaluate) {
     std::vector<std::uint8_t> broken(net.bond_count(), 0);
     for (std::size_t b = 0; b < broken.size(); b += 17) broken[b] = 1;  // some bonds already gone
     KernelParams params;
+    params.layout = layout;
     params.model.k_theta = 0.7;
     params.breaking = false;
     const auto fast = kernel_forces(net, params, broken);
@@ -77,8 +80,38 @@ TEST(MdKernel, ForcesMatchReferenceEvaluate) {
     for (auto f : reference) scale = std::max(scale, norm(f));
     ASSERT_GT(scale, 0.01);
     EXPECT_LT(max_difference(fast, reference), 1e-13 * scale + 1e-15)
-        << (torus ? "torus, " : "strip, ") << (renumbered ? "renumbered" : "index order");
+        << layout_name(layout) << ", " << (torus ? "torus, " : "strip, ") << (renumbered ? "renumbered" : "index order");
   }
+}
+
+// The bond-once forces are minus the gradient of eq. (1)'s energy: central differences of the
+// reference energy at every 7th atom of a jiggled torus with some bonds broken.
+TEST(MdKernel, BondOnceForcesAreMinusTheEnergyGradient) {
+  Network net = honeycomb(16, 24, true);
+  jiggle(net, 0.3, 17);
+  std::vector<std::uint8_t> broken(net.bond_count(), 0);
+  for (std::size_t b = 0; b < broken.size(); b += 13) broken[b] = 1;
+  KernelParams params;
+  params.layout = KernelLayout::bond_once;
+  params.model.k_theta = 0.7;
+  params.breaking = false;
+  const auto fast = kernel_forces(net, params, broken);
+  const auto angles = derive_angles(net);
+  auto energy = [&](const Network& moved) { return evaluate(moved, angles, params.model, {}, broken).energy.total(); };
+  const double h = 1e-5;
+  double worst = 0.0, scale = 0.0;
+  for (std::size_t i = 0; i < net.atom_count(); i += 7)
+    for (const int axis : {0, 1}) {
+      Network plus = net, minus = net;
+      (axis == 0 ? plus.position[i].x : plus.position[i].y) += h;
+      (axis == 0 ? minus.position[i].x : minus.position[i].y) -= h;
+      const double gradient = (energy(plus) - energy(minus)) / (2 * h);
+      const double force = axis == 0 ? fast[i].x : fast[i].y;
+      worst = std::max(worst, std::abs(force + gradient));
+      scale = std::max(scale, std::abs(force));
+    }
+  ASSERT_GT(scale, 0.01);
+  EXPECT_LT(worst, 1e-6 * scale);
 }
 
 TEST(MdKernel, StretchedBondBreaksAndTakesItsAngles) {
@@ -130,10 +163,13 @@ RunResult run(Network net, const DynamicsParams& params, double time, std::span<
   return r;
 }
 
-TEST(MdDynamics, EnergyConservedWithSecondOrderErrorAtZeroViscosity) {
+class MdDynamicsLayout : public ::testing::TestWithParam<KernelLayout> {};
+
+TEST_P(MdDynamicsLayout, EnergyConservedWithSecondOrderErrorAtZeroViscosity) {
   Network net = honeycomb(8, 12, true);
   jiggle(net, 0.25, 5);
   DynamicsParams p;
+  p.kernel.layout = GetParam();
   p.kernel.breaking = false;
   const auto v = testing::random_velocities(net.atom_count(), 0.05, 9);
   p.dt = 0.04;
@@ -147,6 +183,9 @@ TEST(MdDynamics, EnergyConservedWithSecondOrderErrorAtZeroViscosity) {
   EXPECT_GT(coarse.max_energy_error / fine.max_energy_error, 3.0);  // O(dt^2): 4
   EXPECT_LT(coarse.max_energy_error / fine.max_energy_error, 5.0);
 }
+
+INSTANTIATE_TEST_SUITE_P(BothLayouts, MdDynamicsLayout, ::testing::Values(KernelLayout::per_atom, KernelLayout::bond_once),
+                         [](const auto& info) { return info.param == KernelLayout::per_atom ? "PerAtom" : "BondOnce"; });
 
 TEST(MdDynamics, ViscousEnergyBalanceFirstOrderAndMomentumConserved) {
   Network net = honeycomb(8, 12, true);

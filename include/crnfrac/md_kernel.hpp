@@ -9,6 +9,11 @@
 // exactly negated separations, so both ends see the same r and break it in the same call. Every
 // sum runs in an order fixed by the global topology and every term depends only on the
 // bitwise-identical positions of its atoms, so forces do not depend on the rank count.
+//
+// The bond-once layout (KernelLayout::bond_once) evaluates each bond a rank holds once, in a pass
+// over a bond list, and the vertex pass reads each slot's bond from it, negated at the bond's
+// second atom (0 - u: exactly what that end computes, signed zeros included). The angle loop and
+// every sum are the same code in the same order, so both layouts give bitwise the same forces.
 #include <climits>
 #include <cstdint>
 #include <functional>
@@ -22,8 +27,13 @@
 
 namespace crnfrac {
 
+// Per atom: each bond evaluated at both of its ends; bond once: once, in a pass over the bonds.
+enum class KernelLayout { per_atom, bond_once };
+const char* layout_name(KernelLayout layout);  // "per-atom", "bond-once"
+
 struct KernelParams {
   Model model;
+  KernelLayout layout = KernelLayout::per_atom;
   double eta = 0.0;          // Kelvin dashpot eta k_r dr/dt along intact bonds (a time)
   bool damp_angles = false;  // also damp the 3-body term: k_theta (dc + eta d(dc)/dt)
   bool breaking = true;      // bonds with r > eps break (irreversibly) before each force evaluation
@@ -107,6 +117,7 @@ public:
   double gathered_share() const;
 
 private:
+  void build_bond_list();
   void record_breaks(const AtomState& s);
   std::size_t owned() const { return static_cast<std::size_t>(domain_.owned); }
   // Separation from local atom v to its slot-k neighbour (periodic image included).
@@ -143,6 +154,26 @@ private:
   std::vector<std::uint8_t> bond_counted_;
   std::vector<std::int32_t> last_breaks_;
   std::vector<std::int32_t> dead_chunks_;       // chunks in which slots died in the last compute(), ascending
+
+  // Bond-once layout: every bond the vertex pass needs, once, stored at its end of lower local
+  // index (or at the end in the pass, if the other is a far ghost), in blocks by chunk of that
+  // atom, by slot row then atom; first a dead padding bond (an atom to its own image, like the
+  // padding slots).
+  struct BondList {
+    std::vector<std::int32_t> atoms;              // row 0: first atom, row 1: second atom
+    OffsetPieces pieces;                          // of both rows together
+    std::vector<SlotFlag> image_x, image_y, live;
+    std::vector<std::int32_t> bond;               // local bond index, -1 for padding
+    std::vector<std::size_t> block;               // chunk c's elements: [block[c], block[c + 1])
+    // From the first atom: unit vector, 1/r, 1 while intact, force along it, dashpot power,
+    // relative velocity (angle damping only).
+    std::vector<double> ex, ey, iu, lu, bf, pw, wx, wy;
+    std::vector<std::int32_t> read;               // per slot entry: its element
+    std::vector<SlotFlag> flip;                   // per slot entry: 1 at the element's second atom
+    std::vector<OffsetPieces> read_pieces;        // per slot: its row of read in pieces
+    std::size_t size() const { return bond.size(); }
+    std::size_t memory_bytes() const;
+  } list_;
 };
 
 }  // namespace crnfrac

@@ -68,7 +68,7 @@ void strip_kernel_bench(const Network& net, const std::vector<Angle>& angles, co
                 {"strip_ghosts", part.domain->ghosts()}, {"evaluations", per_round * kRounds},
                 {"whole_ns_per_atom", 1e9 * whole.best}, {"strip_ns_per_atom", 1e9 * part.best},
                 {"strip_over_whole", ratio}, {"whole_gathered_share", whole.kernel->gathered_share()},
-                {"strip_gathered_share", part.kernel->gathered_share()}});
+                {"strip_gathered_share", part.kernel->gathered_share()}, {"kernel", layout_name(params.layout)}});
     return;
   }
   say("bench --strip {}/{}: the force kernel alone on one core, ghosts held still; fastest of {} alternating rounds of {} evaluations\n",
@@ -92,6 +92,7 @@ void add_bench(CLI::App& app) {
     std::int64_t steps = 2000;
     BalanceOptions balance{1000};
     std::vector<int> strip;  // R, P
+    std::string kernel = layout_name(KernelLayout::per_atom);
     bool json = false;
   };
   auto opt = std::make_shared<Options>();
@@ -112,6 +113,10 @@ void add_bench(CLI::App& app) {
                   "still, --steps evaluations each)")
       ->delimiter('/')
       ->expected(2);
+  cmd->add_option("--kernel", opt->kernel,
+                  "force kernel layout: per-atom (each bond evaluated at both ends) or bond-once (docs/performance.md)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({layout_name(KernelLayout::per_atom), layout_name(KernelLayout::bond_once)}));
   cmd->add_flag("--json", opt->json, "print a JSON record");
   cmd->callback([opt] {
     validate(opt->model);
@@ -121,6 +126,8 @@ void add_bench(CLI::App& app) {
     const auto seed = seed_crack(net, top - bottom);
     DynamicsParams p = opt->dynamics;
     p.kernel.model = opt->model;
+    p.kernel.layout = opt->kernel == layout_name(KernelLayout::bond_once) ? KernelLayout::bond_once : KernelLayout::per_atom;
+    const std::string& kernel = opt->kernel;
     const auto angles = derive_angles(net);
     if (!opt->strip.empty()) {
       strip_kernel_bench(net, angles, p.kernel, seed, opt->strip[0], opt->strip[1], opt->steps, opt->json);
@@ -170,10 +177,10 @@ void add_bench(CLI::App& app) {
                   {"edge_cut", partition.edge_cut}, {"imbalance", partition.imbalance},
                   {"ghosts_min", ghost_min}, {"ghosts_max", ghost_max}, {"balance_moves", balancer.moves()},
                   {"balance_seconds", balancer.move_seconds()}, {"strip_atoms_min", strip_min},
-                  {"strip_atoms_max", strip_max}, {"machine", machine_record()}});
+                  {"strip_atoms_max", strip_max}, {"kernel", kernel}, {"machine", machine_record()}});
     } else {
-      say("bench: {} atoms, {} bonds, {} ranks, {} steps of dt {} (eta {}, breaking on)\n", net.atom_count(),
-          net.bond_count(), ranks, opt->steps, p.dt, p.kernel.eta);
+      say("bench: {} atoms, {} bonds, {} ranks, {} steps of dt {} (eta {}, breaking on), {} kernel\n", net.atom_count(),
+          net.bond_count(), ranks, opt->steps, p.dt, p.kernel.eta, kernel);
       say("  loop {:.3f} s: {:.4g} atom-steps/s ({:.4g} per rank); forces {:.3f}..{:.3f} s over ranks, halo up to {:.3f} s\n",
           seconds, rate, rate / ranks, force_min, force_max, halo_max);
       say("  loop CPU time {:.3f} s (slowest rank): {:.4g} atom-steps per CPU second of the slowest rank\n", cpu_max,

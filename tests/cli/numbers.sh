@@ -64,6 +64,9 @@ expect_bad "lattice --a inf" "--a: must be a finite number > 0, got 'inf'" out.h
 expect_bad "rings --a -1" "--a: must be > 0, got -1" - -- "$CRNFRAC" rings torus.h5 --a -1
 expect_bad "bench --dt nan" "--dt: must be a finite number > 0, got 'nan'" - -- "$CRNFRAC" bench --dt nan
 expect_bad "bench --steps 0" "--steps: must be > 0, got 0" - -- "$CRNFRAC" bench --steps 0
+expect_bad "bench --kernel fast" "--kernel: fast not in {per-atom,bond-once}" - -- "$CRNFRAC" bench --kernel fast
+kernel=$("$CRNFRAC" bench --width 8 --length 16 --steps 10 --kernel bond-once --json | "$py" -c 'import json, sys; print(json.load(sys.stdin)["kernel"])')
+check "bench --kernel bond-once runs it and says so in its JSON (got $kernel)" test "$kernel" == bond-once
 expect_bad "resistance --cut-length nan" "--cut-length: must be a finite number >= 0, got 'nan'" - -- \
   "$CRNFRAC" resistance strip.h5 --cut-length nan
 expect_bad "elastic --strain-xx inf" "--strain-xx: must be a finite number, got 'inf'" - -- \
