@@ -37,6 +37,9 @@ pkg_check_modules(HDF5 REQUIRED IMPORTED_TARGET hdf5-openmpi)
 pkg_check_modules(PETSC REQUIRED IMPORTED_TARGET PETSc)
 find_path(METIS_INCLUDE_DIR metis.h REQUIRED)
 find_library(METIS_LIBRARY metis REQUIRED)
+# SuiteSparse's CHOLMOD (Debian libsuitesparse-dev ships no CMake or pkg-config file for it).
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 find_package(fmt REQUIRED)
 find_package(tomlplusplus REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -54,8 +57,9 @@ configure_file(include/crnfrac/version.hpp.in ${PROJECT_BINARY_DIR}/include/crnf
 file(GLOB CRNFRAC_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cpp)
 list(REMOVE_ITEM CRNFRAC_SOURCES ${PROJECT_SOURCE_DIR}/src/main.cpp)
 add_library(crnfrac_core STATIC ${CRNFRAC_SOURCES})
-target_include_directories(crnfrac_core PUBLIC include ${PROJECT_BINARY_DIR}/include ${METIS_INCLUDE_DIR})
-target_link_libraries(crnfrac_core PUBLIC MPI::MPI_CXX PkgConfig::HDF5 PkgConfig::PETSC ${METIS_LIBRARY}
+target_include_directories(crnfrac_core PUBLIC include ${PROJECT_BINARY_DIR}/include ${METIS_INCLUDE_DIR}
+                           ${CHOLMOD_INCLUDE_DIR})
+target_link_libraries(crnfrac_core PUBLIC MPI::MPI_CXX PkgConfig::HDF5 PkgConfig::PETSC ${METIS_LIBRARY} ${CHOLMOD_LIBRARY}
                       fmt::fmt tomlplusplus::tomlplusplus nlohmann_json::nlohmann_json)
 
 # The executable: a thin main dispatching to one file per subcommand.

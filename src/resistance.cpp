@@ -16,6 +16,7 @@
 #include "crnfrac/cut_multigrid.hpp"
 #include "crnfrac/disjoint_sets.hpp"
 #include "crnfrac/error.hpp"
+#include "crnfrac/grid_cholesky.hpp"
 #include "crnfrac/parallel.hpp"
 #include "crnfrac/petsc_call.hpp"
 #include "crnfrac/rings.hpp"
@@ -223,7 +224,11 @@ struct ResistanceSolver::Impl {
   DM da = nullptr;
   Mat A = nullptr;
   KSP ksp = nullptr;
-  std::unique_ptr<CutMultigrid> multigrid;  // the default preconditioner's hierarchy
+  std::unique_ptr<CutMultigrid> multigrid;  // -res_pc_type mg: its hierarchy
+  std::unique_ptr<GridCholesky> factor;     // -res_pc_type shell: the factor, on the first rank only
+  bool factored = false;                    // the preconditioner is that factor
+  Vec natural = nullptr, gathered = nullptr;  // natural ordering, and all of it on the first rank
+  VecScatter to_first = nullptr;
   Vec x = nullptr, b = nullptr, fixed = nullptr, labels = nullptr, local = nullptr;
   // Owned block [xs, xs + xm) x [ys, ys + ym) and ghosted block [gxs, gxs + gxm) x [gys, gys + gym).
   PetscInt xs = 0, ys = 0, xm = 0, ym = 0, gxs = 0, gys = 0, gxm = 0, gym = 0;
@@ -243,6 +248,12 @@ struct ResistanceSolver::Impl {
   std::vector<double> pin_values(bool& connected);
   void assemble();
   void measure(ResistanceResult& r);
+  void use_factor(PC pc);
+  double update_factor(const std::vector<double>& value, ResistanceResult& r);
+  // Global vector <-> all nodes in natural order on the first rank (`gathered`).
+  void gather(Vec v);
+  void scatter(Vec v);
+  static PetscErrorCode apply_factor(PC pc, Vec r, Vec z);
   // Copies the ghosted values of global vector `v` into `local` and returns read access to them.
   const PetscScalar* const* ghosted_view(Vec v) {
     CRNFRAC_PETSC(DMGlobalToLocal(da, v, INSERT_VALUES, local));
@@ -461,6 +472,89 @@ void ResistanceSolver::Impl::measure(ResistanceResult& r) {
   r.resistance = 1.0 / sum[2];
 }
 
+void ResistanceSolver::Impl::gather(Vec v) {
+  CRNFRAC_PETSC(DMDAGlobalToNaturalBegin(da, v, INSERT_VALUES, natural));
+  CRNFRAC_PETSC(DMDAGlobalToNaturalEnd(da, v, INSERT_VALUES, natural));
+  CRNFRAC_PETSC(VecScatterBegin(to_first, natural, gathered, INSERT_VALUES, SCATTER_FORWARD));
+  CRNFRAC_PETSC(VecScatterEnd(to_first, natural, gathered, INSERT_VALUES, SCATTER_FORWARD));
+}
+
+void ResistanceSolver::Impl::scatter(Vec v) {
+  CRNFRAC_PETSC(VecScatterBegin(to_first, gathered, natural, INSERT_VALUES, SCATTER_REVERSE));
+  CRNFRAC_PETSC(VecScatterEnd(to_first, gathered, natural, INSERT_VALUES, SCATTER_REVERSE));
+  CRNFRAC_PETSC(DMDANaturalToGlobalBegin(da, natural, INSERT_VALUES, v));
+  CRNFRAC_PETSC(DMDANaturalToGlobalEnd(da, natural, INSERT_VALUES, v));
+}
+
+// The preconditioner z = A^-1 r with the factor: the first rank solves for the interior nodes
+// (the held ones have identity rows there too), the bars' rows are the identity.
+PetscErrorCode ResistanceSolver::Impl::apply_factor(PC pc, Vec r, Vec z) {
+  void* context = nullptr;
+  PetscCall(PCShellGetContext(pc, &context));
+  auto& m = *static_cast<Impl*>(context);
+  try {
+    m.gather(r);
+    if (m.factor) {
+      PetscScalar* all = nullptr;
+      CRNFRAC_PETSC(VecGetArray(m.gathered, &all));
+      const auto interior = static_cast<std::size_t>(m.grid.nx) * static_cast<std::size_t>(m.grid.ny - 2);
+      m.factor->apply_inverse(std::span<double>(all + m.grid.nx, interior));
+      CRNFRAC_PETSC(VecRestoreArray(m.gathered, &all));
+    }
+    m.scatter(z);
+  } catch (const std::exception&) {
+    return PETSC_ERR_LIB;
+  }
+  return 0;
+}
+
+void ResistanceSolver::Impl::use_factor(PC pc) {
+  factored = true;
+  if (mpi_rank(comm) == 0) factor = std::make_unique<GridCholesky>(grid.nx, grid.ny);
+  CRNFRAC_PETSC(DMDACreateNaturalVector(da, &natural));
+  CRNFRAC_PETSC(VecScatterCreateToZero(natural, &to_first, &gathered));
+  CRNFRAC_PETSC(PCSetType(pc, PCSHELL));
+  CRNFRAC_PETSC(PCShellSetContext(pc, this));
+  CRNFRAC_PETSC(PCShellSetApply(pc, apply_factor));
+  CRNFRAC_PETSC(PCShellSetName(pc, "crnfrac GridCholesky: exact LDL' factor of the cut grid, updated edge by edge"));
+}
+
+// Brings the factor (first rank) to the cut edges and held nodes of this solve, from the flags of
+// every node gathered in natural order, so the factor, and R, do not depend on the rank count.
+// Returns the conductance between the bars, on every rank.
+double ResistanceSolver::Impl::update_factor(const std::vector<double>& value, ResistanceResult& r) {
+  PetscScalar** out = nullptr;
+  CRNFRAC_PETSC(DMDAVecGetArray(da, labels, &out));
+  for (PetscInt j = ys; j < ys + ym; ++j)
+    for (PetscInt i = xs; i < xs + xm; ++i) {
+      const bool held = j > 0 && j + 1 < grid.ny && value[owned(i, j)] != kFree;
+      out[j][i] = (right[ghosted(i, j)] ? GridCholesky::kRightIntact : 0) | (up[ghosted(i, j)] ? GridCholesky::kUpIntact : 0) |
+                  (held ? GridCholesky::kHeld : 0);
+    }
+  CRNFRAC_PETSC(DMDAVecRestoreArray(da, labels, &out));
+  gather(labels);
+  double result[3] = {0.0, 0.0, 0.0};  // conductance, rank-1 updates, factorisations
+  if (factor) {
+    const PetscScalar* all = nullptr;
+    CRNFRAC_PETSC(VecGetArrayRead(gathered, &all));
+    PetscInt count = 0;
+    CRNFRAC_PETSC(VecGetLocalSize(gathered, &count));
+    std::vector<std::uint8_t> flags(static_cast<std::size_t>(count));
+    for (std::size_t k = 0; k < flags.size(); ++k) flags[k] = static_cast<std::uint8_t>(all[k]);
+    CRNFRAC_PETSC(VecRestoreArrayRead(gathered, &all));
+    const std::int64_t updates = factor->rank_one_modifications();
+    const int factorisations = factor->factorisations();
+    factor->set_state(flags);
+    result[0] = factor->conductance();
+    result[1] = static_cast<double>(factor->rank_one_modifications() - updates);
+    result[2] = factor->factorisations() - factorisations;
+  }
+  MPI_Bcast(result, 3, MPI_DOUBLE, 0, comm);
+  r.factor_updates = static_cast<std::int64_t>(result[1]);
+  r.factorisations = static_cast<int>(result[2]);
+  return result[0];
+}
+
 ResistanceSolver::ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, const std::string& options_prefix)
     : impl_(std::make_unique<Impl>()) {
   if (grid.nx < 1 || grid.ny < 2 || !(grid.spacing > 0.0))
@@ -488,10 +582,20 @@ ResistanceSolver::ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, cons
   CRNFRAC_PETSC(KSPSetType(m.ksp, KSPCG));
   PC pc = nullptr;
   CRNFRAC_PETSC(KSPGetPC(m.ksp, &pc));
-  // Multigrid that sees the cuts, with a setup of a few fine-grid sweeps (docs/resistance.md, Solve);
-  // -res_pc_type hypre gives BoomerAMG.
-  m.multigrid = std::make_unique<CutMultigrid>(m.da);
-  m.multigrid->configure(pc);
+  // The updated factor (shell) or the multigrid that sees the cuts (mg) are crnfrac's own; any other
+  // -res_pc_type (hypre: BoomerAMG) is PETSc's (docs/resistance.md, Solve).
+  char type[64] = "";
+  PetscBool chosen = PETSC_FALSE;
+  check_options(PetscOptionsGetString(nullptr, options_prefix.c_str(), "-pc_type", type, sizeof type, &chosen),
+                options_prefix);
+  const std::int64_t nodes = std::int64_t{grid.nx} * grid.ny;
+  const std::string pc_type = chosen ? type : nodes <= kFactorNodes ? PCSHELL : PCMG;
+  if (pc_type == PCSHELL) {
+    m.use_factor(pc);
+  } else if (pc_type == PCMG) {
+    m.multigrid = std::make_unique<CutMultigrid>(m.da);
+    m.multigrid->configure(pc);
+  }
   // R comes from the dissipated power, whose relative error is about the square of the natural
   // residual's: rtol 5e-8 gives R to about 1e-11 (docs/resistance.md, Solve).
   CRNFRAC_PETSC(KSPSetNormType(m.ksp, KSP_NORM_NATURAL));
@@ -504,14 +608,16 @@ ResistanceSolver::~ResistanceSolver() {
   Impl& m = *impl_;
   KSPDestroy(&m.ksp);
   m.multigrid.reset();
-  for (Vec* v : {&m.x, &m.b, &m.fixed, &m.labels, &m.local}) VecDestroy(v);
+  m.factor.reset();
+  VecScatterDestroy(&m.to_first);
+  for (Vec* v : {&m.x, &m.b, &m.fixed, &m.labels, &m.local, &m.natural, &m.gathered}) VecDestroy(v);
   MatDestroy(&m.A);
   DMDestroy(&m.da);
 }
 
 const ResistorGrid& ResistanceSolver::grid() const { return impl_->grid; }
 
-ResistanceResult ResistanceSolver::solve(std::span<const Segment> cracks) {
+ResistanceResult ResistanceSolver::solve(std::span<const Segment> cracks, Output output) {
   Impl& m = *impl_;
   ResistanceResult r;
   r.intact_resistance = m.grid.intact_resistance();
@@ -541,8 +647,18 @@ ResistanceResult ResistanceSolver::solve(std::span<const Segment> cracks) {
     CRNFRAC_PETSC(VecCopy(m.fixed, m.x));
     r.converged_reason = "NO_UNKNOWNS";
   } else {
-    m.assemble();
     const double setup_start = MPI_Wtime();
+    if (m.factored) {
+      const double conductance = m.update_factor(value, r);
+      if (output == Output::resistance) {
+        r.setup_seconds = MPI_Wtime() - setup_start;
+        r.resistance = 1.0 / conductance;
+        r.current_top = r.current_bottom = conductance;
+        r.converged_reason = "SCHUR_COMPLEMENT_OF_THE_FACTOR";
+        return r;
+      }
+    }
+    m.assemble();
     CRNFRAC_PETSC(KSPSetOperators(m.ksp, m.A, m.A));
     PC pc = nullptr;
     PetscBool own_multigrid = PETSC_FALSE;
@@ -594,11 +710,14 @@ ResistanceHistory resistance_history(MPI_Comm comm, const Network& reference, st
   for (double t : times) {
     while (broken < by_time.size() && break_time[by_time[broken]] <= t) ++broken;
     if (std::isnan(r) || broken != solved_at) {
-      const ResistanceResult solved = solver.solve(crack_segments(reference, per_bond, std::span(by_time).first(broken)));
+      const ResistanceResult solved = solver.solve(crack_segments(reference, per_bond, std::span(by_time).first(broken)),
+                                                   ResistanceSolver::Output::resistance);
       r = solved.resistance;
       solved_at = broken;
       ++h.solves;
       h.iterations += solved.iterations;
+      h.factor_updates += solved.factor_updates;
+      h.factorisations += solved.factorisations;
       h.setup_seconds += solved.setup_seconds;
     }
     h.time.push_back(t);

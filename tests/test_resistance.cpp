@@ -25,6 +25,13 @@ ResistanceResult solve(const ResistorGrid& grid, const std::vector<Segment>& cra
   return solver.solve(cracks);
 }
 
+// Options of the reference solver, prefix tight_: CG + Jacobi at rtol 1e-14.
+void set_tight_reference_options() {
+  petsc_initialize();
+  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_pc_type", "jacobi"), 0);
+  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_ksp_rtol", "1e-14"), 0);
+}
+
 // The currents through the bus bars' edges equal 1 / R (from the dissipated power) to the solver
 // tolerance: they are linear in the potential's error, R quadratic.
 void expect_kirchhoff(const ResistanceResult& r) {
@@ -182,13 +189,12 @@ TEST(Resistance, SegmentAlongAGridLineCutsOneSide) {
   EXPECT_FALSE(joined.connected);
 }
 
-// The default solver (multigrid seeing the cuts, rtol 1e-7 on the natural residual, R from the dissipated power)
-// gives R of a grid with a long slit, islands and slanted cuts to 1e-10 of CG + Jacobi at rtol 1e-14,
-// solve after solve of a growing slit with warm starts, on the ranks of MPI_COMM_WORLD.
+// The default solver (CG preconditioned by the updated factor, R from the dissipated power) gives R
+// of a grid with a long slit, islands and slanted cuts to 1e-10 of CG + Jacobi at rtol 1e-14, solve
+// after solve of a growing slit with warm starts, on the ranks of MPI_COMM_WORLD; R read off the
+// factor (no KSP solve) agrees with it to 1e-12.
 TEST(Resistance, DefaultSolverMatchesATightJacobiReference) {
-  petsc_initialize();
-  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_pc_type", "jacobi"), 0);
-  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_ksp_rtol", "1e-14"), 0);
+  set_tight_reference_options();
   const ResistorGrid g = unit_grid(96, 61);
   ResistanceSolver fast(MPI_COMM_WORLD, g), tight(MPI_COMM_WORLD, g, "tight_");
   std::vector<Segment> cracks = remove_nodes(70, 74, 40, 44);  // a floating island
@@ -199,18 +205,46 @@ TEST(Resistance, DefaultSolverMatchesATightJacobiReference) {
     EXPECT_GT(reference.iterations, 5 * r.iterations) << tip;
     EXPECT_NEAR(r.resistance / reference.resistance, 1.0, 1e-10) << tip;
     EXPECT_GT(r.relative(), 1.0 + tip / 200.0) << tip;
+    const ResistanceResult schur = fast.solve(cracks, ResistanceSolver::Output::resistance);
+    EXPECT_EQ(schur.iterations, 0) << tip;
+    EXPECT_NEAR(schur.resistance / r.resistance, 1.0, 1e-12) << tip;
   }
 }
 
-// The default preconditioner, multigrid whose interpolation comes from the cut operator, on cuts that
+// The factor updated edge by edge (no new factorisation) through cuts that grow, islands that form
+// and vanish and edges that come back, against a tight CG + Jacobi reference of each state: its
+// last pivot gives R to 1e-11, and CG with it as preconditioner converges in one iteration.
+TEST(Resistance, UpdatedFactorFollowsCutsIslandsAndRepairs) {
+  set_tight_reference_options();
+  const ResistorGrid g = unit_grid(120, 90);
+  ResistanceSolver factor(MPI_COMM_WORLD, g), tight(MPI_COMM_WORLD, g, "tight_");
+  const std::vector<Segment> slit{{{-1.0, 44.5}, {70.3, 47.2}}}, island = remove_nodes(80, 86, 30, 37);
+  std::vector<Segment> both = slit;
+  both.insert(both.end(), island.begin(), island.end());
+  std::vector<Segment> near_through = both;
+  near_through.push_back({{70.3, 47.2}, {118.5, 45.1}});  // leaves one column of edges
+  const std::vector<std::vector<Segment>> states{{}, slit, both, island, near_through, slit};
+  std::int64_t updates = 0;
+  for (std::size_t k = 0; k < states.size(); ++k) {
+    const ResistanceResult r = factor.solve(states[k], ResistanceSolver::Output::resistance);
+    const ResistanceResult reference = tight.solve(states[k]);
+    ASSERT_TRUE(reference.connected) << k;
+    EXPECT_NEAR(r.resistance / reference.resistance, 1.0, 1e-11) << k;
+    EXPECT_EQ(r.factorisations, k == 0 ? 1 : 0) << k;
+    updates += r.factor_updates;
+    EXPECT_EQ(factor.solve(states[k]).iterations, 1) << k;
+  }
+  EXPECT_GT(updates, 200);
+}
+
+// The multigrid whose interpolation comes from the cut operator (-res_pc_type mg), on cuts that
 // a geometric (bilinear) interpolation gets wrong: a straight cut between two rows, an island inside
 // a cut, a strip severed but for one edge. Each solve starts cold and gives R to 1e-10 of CG + Jacobi
 // at rtol 1e-14 within a few V-cycles, as on the intact grid (bilinear weights across the cut would
 // need several times as many: docs/dev/2026-12-20-resistance-multigrid.md).
 TEST(Resistance, CutMultigridMatchesATightReferenceInFewIterations) {
-  petsc_initialize();
-  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_pc_type", "jacobi"), 0);
-  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-tight_ksp_rtol", "1e-14"), 0);
+  set_tight_reference_options();
+  ASSERT_EQ(PetscOptionsSetValue(nullptr, "-mg_pc_type", "mg"), 0);
   const ResistorGrid g = unit_grid(101, 64);
   const Segment straight{{-1.0, 31.5}, {62.3, 31.5}};
   std::vector<Segment> island = remove_nodes(40, 47, 12, 17);
@@ -223,15 +257,17 @@ TEST(Resistance, CutMultigridMatchesATightReferenceInFewIterations) {
       {{{-1.0, 40.5}, {49.5, 40.5}}, {{50.5, 40.5}, {102.0, 40.5}}},  // one edge left, in the middle
   };
   for (std::size_t k = 0; k < cases.size(); ++k) {
-    ResistanceSolver fast(MPI_COMM_WORLD, g), tight(MPI_COMM_WORLD, g, "tight_");
+    ResistanceSolver fast(MPI_COMM_WORLD, g, "mg_"), tight(MPI_COMM_WORLD, g, "tight_");
     const ResistanceResult r = fast.solve(cases[k]), reference = tight.solve(cases[k]);
     EXPECT_NEAR(r.resistance / reference.resistance, 1.0, 1e-10) << k;
+    EXPECT_GT(r.iterations, 1) << k;  // not the factor
     EXPECT_LE(r.iterations, 8) << k;
     EXPECT_GT(reference.iterations, 10 * r.iterations) << k;
   }
 }
 
-// R(t) of a history solved on all ranks equals the one solved on one rank.
+// R(t) of a history solved on all ranks equals the one solved on one rank, bit for bit: the factor
+// sees the same natural-order matrix on any number of ranks.
 TEST(Resistance, HistoryIsIndependentOfTheRankCount) {
   const Network net = make_honeycomb({.width = 22, .length = 40});
   const std::vector<double> break_time =
@@ -242,9 +278,12 @@ TEST(Resistance, HistoryIsIndependentOfTheRankCount) {
   const ResistanceHistory self = resistance_history(MPI_COMM_SELF, net, break_time, times);
   ASSERT_EQ(world.resistance.size(), self.resistance.size());
   EXPECT_GT(world.resistance.back(), 2.0 * world.intact_resistance);
-  for (std::size_t k = 0; k < times.size(); ++k) EXPECT_NEAR(world.resistance[k] / self.resistance[k], 1.0, 1e-10) << k;
+  for (std::size_t k = 0; k < times.size(); ++k) EXPECT_EQ(world.resistance[k], self.resistance[k]) << k;
   EXPECT_EQ(world.solves, self.solves);
-  EXPECT_GT(world.iterations, 0);
+  EXPECT_EQ(world.iterations, 0);
+  EXPECT_EQ(world.factorisations, 1);
+  EXPECT_GT(world.factor_updates, world.solves);
+  EXPECT_EQ(world.factor_updates, self.factor_updates);
   EXPECT_GT(world.cpu_seconds, 0.0);
 }
 

@@ -74,8 +74,10 @@ struct ResistanceResult {
   double current_top = 0;        // out of the top bus bar at unit voltage (1 / R to solver tolerance)
   double current_bottom = 0;     // into the bottom bus bar (likewise)
   bool connected = false;        // some path of intact edges joins the bus bars
-  int iterations = 0;            // KSP iterations (0 when nothing was solved)
-  double setup_seconds = 0;      // wall time of the preconditioner setup (multigrid update, KSPSetUp), this rank
+  int iterations = 0;            // KSP iterations (0 when nothing was solved, or R came from the factor)
+  double setup_seconds = 0;      // wall time of the preconditioner setup (factor update or multigrid, KSPSetUp), this rank
+  std::int64_t factor_updates = 0;  // rank-1 updates and downdates of the factor by this solve
+  int factorisations = 0;           // new factorisations by this solve (0 or 1)
   std::string converged_reason;  // KSPConvergedReason name, or why no solve was needed
   std::int64_t removed_edges = 0;
   std::int64_t pinned_nodes = 0;  // not connected to both bus bars, held at their bus bar's V (or 0)
@@ -85,12 +87,21 @@ struct ResistanceResult {
 
 // A resistor grid distributed over the ranks of `comm` (a PETSc DMDA) with its matrix and solver,
 // reused from solve to solve; the previous potential is the next initial guess. PETSc options with
-// `options_prefix` (default -res_) override the defaults: CG preconditioned by a multigrid whose
-// interpolation sees the cuts (CutMultigrid; -res_pc_type hypre gives BoomerAMG), rtol 5e-8 on the
-// natural residual norm, which gives R to about 1e-11 (R comes from the power, whose error is
-// quadratic in the potential's).
+// `options_prefix` (default -res_) override the defaults: CG preconditioned by an exact LDL' factor
+// of the cut grid held on the first rank and updated edge by edge (GridCholesky, -res_pc_type shell;
+// the default up to kFactorNodes nodes), else by a multigrid whose interpolation sees the cuts
+// (CutMultigrid, -res_pc_type mg; -res_pc_type hypre gives BoomerAMG), rtol 5e-8 on the natural
+// residual norm, which gives R to about 1e-11 (R comes from the power, whose error is quadratic in
+// the potential's).
 class ResistanceSolver {
 public:
+  // Grids of more nodes get the multigrid by default: the serial factor's memory (about 1 kB per
+  // node at this size) and time (growing as nodes^1.5) stop paying there.
+  static constexpr std::int64_t kFactorNodes = std::int64_t{1} << 21;
+  // What solve() must produce: the potential (currents, R from the dissipated power) or R only,
+  // which the factor gives without a solve (its last pivot is the conductance between the bars).
+  enum class Output { potential, resistance };
+
   ResistanceSolver(MPI_Comm comm, const ResistorGrid& grid, const std::string& options_prefix = "res_");
   ~ResistanceSolver();
   ResistanceSolver(const ResistanceSolver&) = delete;
@@ -99,7 +110,9 @@ public:
   const ResistorGrid& grid() const;
 
   // Collective: every rank passes the same segments. Throws std::runtime_error if the KSP diverges.
-  ResistanceResult solve(std::span<const Segment> cracks);
+  // With Output::resistance and the factor as preconditioner, R is the factor's Schur complement
+  // onto the top bar (no KSP solve; both currents are set to 1 / R); otherwise as Output::potential.
+  ResistanceResult solve(std::span<const Segment> cracks, Output output = Output::potential);
 
 private:
   struct Impl;
@@ -119,10 +132,12 @@ struct ResistanceHistory {
   std::vector<double> time, resistance;  // +infinity once no path joins the bus bars
   double intact_resistance = 0;
   int solves = 0;
-  // Cost, each the maximum over the ranks: KSP iterations summed over the solves; wall seconds of
+  // Cost, each the maximum over the ranks: KSP iterations, rank-1 factor updates and new
+  // factorisations summed over the solves (the factor's R needs no KSP iterations); wall seconds of
   // the preconditioner setups and of the whole series (grid, crack segments, solves); CPU seconds
   // of the whole series in this process.
-  std::int64_t iterations = 0;
+  std::int64_t iterations = 0, factor_updates = 0;
+  int factorisations = 0;
   double setup_seconds = 0, seconds = 0, cpu_seconds = 0;
 };
 ResistanceHistory resistance_history(MPI_Comm comm, const Network& reference, std::span<const double> break_time,

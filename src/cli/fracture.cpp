@@ -52,6 +52,8 @@ void add_fracture(CLI::App& app) {
     if (r.resistance)
       record.update({{"resistance_solves", r.resistance->solves}, {"resistance_iterations", r.resistance->iterations},
                      {"resistance_setup_seconds", r.resistance->setup_seconds},
+                     {"resistance_factor_updates", r.resistance->factor_updates},
+                     {"resistance_factorisations", r.resistance->factorisations},
                      {"resistance_seconds", r.resistance->seconds}, {"resistance_cpu_seconds", r.resistance->cpu_seconds}});
     print_json(record);
   });
