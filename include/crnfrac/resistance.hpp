@@ -95,9 +95,10 @@ struct ResistanceResult {
 // the potential's).
 class ResistanceSolver {
 public:
-  // Grids of more nodes get the multigrid by default: the serial factor's memory (about 1 kB per
-  // node at this size) and time (growing as nodes^1.5) stop paying there.
-  static constexpr std::int64_t kFactorNodes = std::int64_t{1} << 21;
+  // Grids of more nodes get the multigrid by default: there the serial factor's memory (about
+  // 0.6 kB per node, growing as log nodes) and time (as nodes^1.5) stop paying, and the round-off of
+  // R read off the factor (1.8e-11 on an intact 700 x 700 grid, growing with R / R0) nears 1e-10.
+  static constexpr std::int64_t kFactorNodes = std::int64_t{1} << 19;
   // What solve() must produce: the potential (currents, R from the dissipated power) or R only,
   // which the factor gives without a solve (its last pivot is the conductance between the bars).
   enum class Output { potential, resistance };
