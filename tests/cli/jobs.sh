@@ -54,8 +54,9 @@ grep -q "repeats 0: must be a positive integer" <<< "$bad" || fail "bad --repeat
 submit=$CRNFRAC_SOURCE_DIR/jobs/submit-ensemble
 "$submit" --help | grep -q -- "--sample-command" || fail "submit-ensemble --help"
 plan=$(RANKS=3 "$submit" --deck deck.toml --ratios "2 3" --repeats 5 --out dry --launcher srun \
-  --sample-command "crnfrac lattice -o strip.h5" --sbatch "--qos=long" --dry-run) || fail "submit-ensemble --dry-run: $plan"
+  --sample-command "crnfrac lattice -o strip.h5" --sample-ranks 4 --sbatch "--qos=long" --dry-run) || fail "submit-ensemble --dry-run: $plan"
 [ "$(grep -c "sbatch --parsable" <<< "$plan")" -eq 3 ] || fail "three sbatch commands expected: $plan"
+grep "^sample=" <<< "$plan" | grep -q -- "--job-name=crnfrac-sample --ntasks=4 " || fail "sample job of 4 tasks: $plan"
 grep "^array=" <<< "$plan" | grep -q -- "MPIRUN='srun --mpi=pmix' .*--array=0-9 --ntasks=3 .*--output=dry/logs/task-%A_%a.out --dependency=afterok:\$sample .*--qos=long .*fracture-array.sbatch)$" ||
   fail "array command: $plan"
 grep "^aggregate=" <<< "$plan" | grep -q -- "--dependency=afterok:\$array .*tools/aggregate dry .*-o dry/curves.png" || fail "aggregate command: $plan"
