@@ -13,6 +13,7 @@ import math
 import os
 import subprocess
 
+import study_sections
 from crnfrac_tools import ROOT, mean_sem, summary_files
 
 STRAIGHT_ZIGZAG_RATE = 1.25 / math.sqrt(3)  # (dL/dt)/v = eps n_b = eps / (sqrt(3) a) for a straight zigzag crack
@@ -271,15 +272,18 @@ def cpu_model():
 
 
 def studies():
-    """(study, evidence, rows) of every docs/dev/studies/*.json; a malformed file is reported, not fatal."""
+    """Every docs/dev/studies/*.json as a dict (study, evidence, rows, and for a study with a
+    section of its own, section and figure: tools/study_sections.py); a malformed file is
+    reported as a row, not fatal."""
     found = []
     for path in sorted(glob.glob(os.path.join(ROOT, "docs", "dev", "studies", "*.json"))):
         try:
             with open(path) as f:
                 data = json.load(f)
-            found.append((data["study"], data.get("evidence", ""), list(data["rows"])))
+            found.append(dict(data, study=data["study"], evidence=data.get("evidence", ""), rows=list(data["rows"])))
         except (OSError, ValueError, KeyError, TypeError) as e:
-            found.append((os.path.basename(path), "", [row("(unreadable study file)", "", "", str(e), "not testable")]))
+            found.append(dict(study=os.path.basename(path), evidence="",
+                              rows=[row("(unreadable study file)", "", "", str(e), "not testable")]))
     return found
 
 
@@ -344,11 +348,10 @@ def write(args, plan, folders):
     stamp = dict(cpu=cpu_model(), date=datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d"))
     command = f"tools/reproduce-paper --{args.set}"
     own = [dict(r, command=command, **stamp) for r in claims(folders)]
-    other = [(title, evidence, [dict(r, evidence=r.get("evidence") or evidence) for r in rows])
-             for title, evidence, rows in studies()]
+    found = [dict(s, rows=[dict(r, evidence=r.get("evidence") or s["evidence"]) for r in s["rows"]]) for s in studies()]
+    other = [s for s in found if "section" not in s]
     with open(os.path.join(args.out, "report.json"), "w") as f:
-        json.dump({"set": args.set, "rows": own, "studies": [{"study": t, "evidence": e, "rows": r} for t, e, r in other]},
-                  f, indent=1)
+        json.dump({"set": args.set, "rows": own, "studies": found}, f, indent=1)
     text = f"""# Validation: the paper's claims against crnfrac's numbers
 
 This page is written by `tools/reproduce-paper` from its results (`{command} --write-docs`); do
@@ -370,10 +373,11 @@ Set: the **{plan['label']}**{' (reduced repeats and strip lengths: indicative, n
 ## Other studies (docs/dev/studies)
 
 """
-    for title, evidence, rows in other:
-        text += f"### {title}\n\n" + (f"Evidence: {link(evidence)}\n\n" if evidence else "") + table(rows) + "\n"
+    for s in other:
+        text += f"### {s['study']}\n\n" + (f"Evidence: {link(s['evidence'])}\n\n" if s["evidence"] else "") + table(s["rows"]) + "\n"
     if not other:
         text += "None yet.\n\n"
+    text += study_sections.sections([s for s in found if "section" in s], args.out, args.write_docs, table, link)
     text += MODEL_CHECKS
     path = os.path.join(args.out, "validation.md")
     with open(path + ".tmp", "w") as f:

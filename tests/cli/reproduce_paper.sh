@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # tools/reproduce-paper end to end on its tiny set (small strips, few steps): every figure and
-# every report row is produced, a number of the report is the aggregate's, and a rerun skips the
-# finished runs.
+# every report row is produced, the sectioned studies (docs/dev/studies) with their figures, a
+# number of the report is the aggregate's, and a rerun skips the finished runs.
 set -euo pipefail
 : "${CRNFRAC:?}" "${CRNFRAC_SOURCE_DIR:?}"
 fail() { echo "FAIL: $*"; exit 1; }
@@ -37,6 +37,13 @@ assert -1 <= target["corr_dRdt_dLdt"] <= 1 and -1 <= target["corr_dRdt_v_tip"] <
 text = open(f"{d}/validation.md").read()
 assert quoted in text and "tiny test set" in text and "## Model checks (tests)" in text
 assert all(f"| {c} |" in text for c in claims)
+# a study with a section of its own (docs/dev/studies) gets its heading and its figure, drawn from its table
+sectioned = [s for s in report["studies"] if "section" in s]
+assert any("width study" in s["section"] for s in sectioned), [s["study"] for s in report["studies"]]
+for s in sectioned:
+    assert f"## {s['section']}" in text and f"]({s['figure']['image']})" in text, s["section"]
+    with open(f"{d}/{s['figure']['image']}", "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n", s["figure"]
 PY
 # resumable: a rerun runs nothing new (every ensemble is aggregated from its summaries)
 before=$(ls paper/ensembles/*/ratio*_rep[0-9][0-9].json | wc -l)
