@@ -18,6 +18,7 @@
 #include "crnfrac/crn_tiling.hpp"
 #include "crnfrac/error.hpp"
 #include "crnfrac/lattice.hpp"
+#include "crnfrac/newton_relax.hpp"
 #include "crnfrac/relax.hpp"
 
 namespace crnfrac {
@@ -411,7 +412,7 @@ void Generation::shorten_long_bonds(double a) {
   }
 }
 
-Parameters figures(const Generation& g, const RelaxResult& final_relax, const Network& torus, double a) {
+Parameters figures(const Generation& g, const RelaxResult& final_relax, const NewtonReport& newton, const Network& torus, double a) {
   const char* verdict_names[6] = {"ok", "small_ring", "large_ring", "duplicate_bond", "adjacent_far_rings", "degenerate"};
   const Tally& k = g.k.total;
   const TileGrid grid = g.grid();
@@ -443,7 +444,33 @@ Parameters figures(const Generation& g, const RelaxResult& final_relax, const Ne
   f["final_relax_steps"] = std::int64_t{final_relax.steps};
   f["final_relax_converged"] = std::int64_t{final_relax.converged};
   f["final_max_force"] = final_relax.max_force;
+  if (newton.newton_steps > 0 || newton.box_steps > 0) {  // absent for FIRE: its samples keep their files
+    f["final_relax_newton_steps"] = std::int64_t{newton.newton_steps};
+    f["final_relax_cg_iterations"] = std::int64_t{newton.linear_iterations};
+    f["final_relax_box_steps"] = std::int64_t{newton.box_steps};
+  }
   return f;
+}
+
+// Closing relaxation (every rank, the same arithmetic) to final_force_tolerance with the box at
+// zero normal stress: FIRE at fixed box (global_fire) and then with the box, or Newton with
+// the box from the Monte Carlo state followed by FIRE from where it stopped (normally no step).
+NewtonReport close(Generation& g, CrnResult& result, const Model& model) {
+  const CrnOptions& o = g.options;
+  const bool newton = uses_newton(o.closing_minimiser, g.net.atom_count());
+  g.progress(fmt::format("generate: Monte Carlo done; relaxing the network and its box to zero stress ({})",
+                         newton ? "Newton-Krylov" : "FIRE"));
+  if (!newton) g.mc.relax_globally();
+  result.torus = g.net.network();
+  NewtonReport report;
+  result.final_relax = minimise(result.torus, derive_angles(result.torus), model,
+                                {.force_tolerance = o.final_force_tolerance, .relax_box = true},
+                                newton ? Minimiser::newton : Minimiser::fire, &report);
+  g.progress(fmt::format("generate: relaxed: {} Newton steps ({} CG iterations), {} box steps, {} FIRE steps; "
+                         "max force {:.3g}; {:.0f} s",
+                         report.newton_steps, report.linear_iterations, report.box_steps, result.final_relax.steps,
+                         result.final_relax.max_force, g.clocks.seconds()));
+  return report;
 }
 
 }  // namespace
@@ -459,18 +486,13 @@ CrnResult generate_crn(const CrnOptions& options, const Model& model, const CrnR
                            g.rounds, g.k.total[kPassTargets], g.k.total[kPassAccepted], g.k.total[kPassAttempts],
                            g.longest_before_pass));
   }
-
-  // Closing relaxation (every rank, the same arithmetic): positions at fixed box, then positions
-  // and box to zero stress.
-  g.progress("generate: Monte Carlo done; relaxing the network and its box to zero stress");
-  g.mc.relax_globally();
   CrnResult result;
-  result.torus = g.net.network();
-  const RelaxResult final_relax = relax(result.torus, derive_angles(result.torus), model,
-                                        {.force_tolerance = options.final_force_tolerance, .relax_box = true});
+  result.pass_seconds = g.clocks.seconds();
+  result.pass_cpu_seconds = g.clocks.cpu_seconds();
+  const NewtonReport newton = close(g, result, model);
   for (Vec2& x : result.torus.position)
     x = {wrap(x.x, result.torus.box.length.x), wrap(x.y, result.torus.box.length.y)};
-  result.figures = figures(g, final_relax, result.torus, model.a);
+  result.figures = figures(g, result.final_relax, newton, result.torus, model.a);
   result.mc_seconds = mc_seconds;
   result.mc_cpu_seconds = mc_cpu_seconds;
   result.tile_relax_cpu_seconds = g.tile_cpu;

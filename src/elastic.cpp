@@ -61,10 +61,10 @@ struct RelaxedState {
 
 // Deforms the reference by F at fixed box and relaxes the atoms.
 RelaxedState relax_deformed(const Network& reference, const std::vector<Angle>& angles, const Model& model,
-                            const Deformation& F, const RelaxOptions& options = {}) {
+                            const Deformation& F, const RelaxOptions& options = {}, Minimiser minimiser = Minimiser::fire) {
   RelaxedState out{reference, {}};
   deform(out.net, F);
-  const RelaxResult r = relax(out.net, angles, model, options);
+  const RelaxResult r = minimise(out.net, angles, model, options, minimiser);
   if (!r.converged)
     throw std::runtime_error(fmt::format("elastic: relaxation at fixed strain did not converge (max force {:g})", r.max_force));
   const double area = out.net.box.area();
@@ -75,7 +75,7 @@ RelaxedState relax_deformed(const Network& reference, const std::vector<Angle>& 
 }  // namespace
 
 ElasticConstants measure_elastic(const Network& sample, const Model& model, double strain, MPI_Comm comm,
-                                 const std::function<void(const std::string&)>& progress) {
+                                 const std::function<void(const std::string&)>& progress, Minimiser minimiser) {
   if (!(sample.box.periodic[0] && sample.box.periodic[1]))
     throw InputError("elastic constants need a sample periodic in x and y (a torus)");
   if (!(strain > 0.0 && strain < 0.1))
@@ -84,7 +84,7 @@ ElasticConstants measure_elastic(const Network& sample, const Model& model, doub
   Network reference = sample;
   RelaxOptions zero_stress;
   zero_stress.relax_box = zero_stress.relax_shear = true;
-  const RelaxResult r0 = relax(reference, angles, model, zero_stress);
+  const RelaxResult r0 = minimise(reference, angles, model, zero_stress, minimiser);
   if (!r0.converged)
     throw std::runtime_error(fmt::format("elastic: zero-stress relaxation did not converge (max force {:g})", r0.max_force));
 
@@ -101,7 +101,8 @@ ElasticConstants measure_elastic(const Network& sample, const Model& model, doub
   for (int j = rank; j < 2 * kDirections; j += ranks) {
     const double* d = kDirection[j / 2];
     const double sign = j % 2 == 0 ? 1.0 : -1.0;
-    const Stress s = relax_deformed(reference, angles, model, {1.0 + sign * strain * d[0], sign * strain * d[1], 1.0 + sign * strain * d[2]}).stress;
+    const Stress s = relax_deformed(reference, angles, model, {1.0 + sign * strain * d[0], sign * strain * d[1], 1.0 + sign * strain * d[2]},
+                                    {}, minimiser).stress;
     stresses[3 * j] = s.xx;
     stresses[3 * j + 1] = s.yy;
     stresses[3 * j + 2] = s.xy;

@@ -1,7 +1,8 @@
 // Parallel CRN generation over the fixed tiling: the same-coloured tiles' zones never share a
 // point; a network generated on every rank of MPI_COMM_WORLD is bitwise the one generated serially
 // on MPI_COMM_SELF and a valid CRN (3-coordinated, <n> = 6, Weaire's sum rule, planar); and the
-// elastic constants measured across the ranks are bitwise the serial ones.
+// elastic constants measured across the ranks are bitwise the serial ones; the same with the
+// Newton-Krylov closing and elastic relaxations.
 #include <gtest/gtest.h>
 
 #include <cstring>
@@ -12,6 +13,7 @@
 #include "crnfrac/elastic.hpp"
 #include "crnfrac/lattice.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/resistance.hpp"
 #include "crnfrac/rings.hpp"
 
 using namespace crnfrac;
@@ -102,6 +104,29 @@ TEST(ParallelElastic, RankSharedRelaxationsGiveTheSerialConstants) {
     const ElasticConstants serial = measure_elastic(torus, Model{});
     EXPECT_EQ(std::memcmp(&serial, &shared, sizeof(ElasticConstants)), 0) << "B " << serial.B << " vs " << shared.B;
     EXPECT_NEAR(serial.B, honeycomb_elastic(Model{}).B, 1e-6);
+    ok = !::testing::Test::HasFailure();
+  }
+  expect_on_root(ok);
+}
+
+TEST(ParallelNewton, ClosingAndElasticRelaxationsGiveTheSerialBits) {
+  petsc_initialize();
+  CrnOptions o = tiled_options();
+  o.final_force_tolerance = 1e-8;
+  o.closing_minimiser = Minimiser::newton;
+  CrnRun world;
+  world.comm = MPI_COMM_WORLD;
+  const CrnResult distributed = generate_crn(o, Model{}, world);
+  const ElasticConstants shared = measure_elastic(distributed.torus, Model{}, 1e-4, MPI_COMM_WORLD, {}, Minimiser::newton);
+  bool ok = true;
+  if (is_root()) {
+    const CrnResult serial = generate_crn(o, Model{});
+    EXPECT_TRUE(same_network(serial.torus, distributed.torus)) << "the Newton closing depends on the rank count";
+    EXPECT_EQ(serial.figures, distributed.figures);
+    EXPECT_GT(std::get<std::int64_t>(serial.figures.at("final_relax_newton_steps")), 0);
+    EXPECT_EQ(serial.final_relax.steps, 0) << "FIRE had to finish what Newton left";
+    const ElasticConstants alone = measure_elastic(serial.torus, Model{}, 1e-4, MPI_COMM_SELF, {}, Minimiser::newton);
+    EXPECT_EQ(std::memcmp(&alone, &shared, sizeof(ElasticConstants)), 0) << "B " << alone.B << " vs " << shared.B;
     ok = !::testing::Test::HasFailure();
   }
   expect_on_root(ok);

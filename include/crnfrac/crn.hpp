@@ -14,6 +14,8 @@
 #include "crnfrac/local_relax.hpp"
 #include "crnfrac/model.hpp"
 #include "crnfrac/network.hpp"
+#include "crnfrac/relax.hpp"
+#include "crnfrac/newton_relax.hpp"
 #include "crnfrac/sample_io.hpp"
 
 namespace crnfrac {
@@ -50,6 +52,10 @@ struct CrnOptions {
   double sweep_attempts = 0.5;  // attempted switches per atom per sweep; each tile relaxes after its share
   FireOptions global_fire{.force_tolerance = 1e-5, .max_steps = 20000};  // tile and closing fixed-box relaxations
   double final_force_tolerance = 1e-8;  // closing relaxation with the box, to zero stress
+  // Closing relaxation: FIRE (a fixed-box pass at global_fire, then with the box), or Newton with
+  // the box from the Monte Carlo state (newton_relax.hpp); automatic: Newton above
+  // kNewtonAboveAtoms atoms. Both stop at final_force_tolerance.
+  Minimiser closing_minimiser = Minimiser::automatic;
   CrnSchedule schedule;
 };
 
@@ -68,8 +74,10 @@ struct CrnRun {
 struct CrnResult {
   Network torus;         // relaxed with its box at zero stress
   Parameters figures;    // counters, for /parameters (no timings: the file must not depend on them)
+  RelaxResult final_relax;  // of the closing relaxation
   double mc_seconds = 0.0, mc_cpu_seconds = 0.0;  // Monte Carlo part: wall and CPU time
   double tile_relax_cpu_seconds = 0.0;            // of which tile relaxations (this rank)
+  double pass_seconds = 0.0, pass_cpu_seconds = 0.0;  // up to the end of the long-bond pass
   double seconds = 0.0, cpu_seconds = 0.0;        // including the final relaxation
 };
 

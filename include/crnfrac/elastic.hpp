@@ -7,6 +7,7 @@
 #include <string>
 
 #include "crnfrac/forces.hpp"
+#include "crnfrac/newton_relax.hpp"
 #include "crnfrac/relax.hpp"
 
 namespace crnfrac {
@@ -36,8 +37,10 @@ ElasticConstants honeycomb_elastic(const Model& model);
 // if the box is not periodic in both axes or strain is outside (0, 0.1). Collective over comm:
 // the ten strained relaxations are dealt round-robin to its ranks (each one serial), so the
 // result is bitwise the same at any rank count; `progress` (rank 0) hears of each one done.
+// `minimiser` chooses the relaxations' minimiser (newton_relax.hpp; Newton needs PETSc running).
 ElasticConstants measure_elastic(const Network& net, const Model& model, double strain = 1e-4, MPI_Comm comm = MPI_COMM_SELF,
-                                 const std::function<void(const std::string&)>& progress = {});
+                                 const std::function<void(const std::string&)>& progress = {},
+                                 Minimiser minimiser = Minimiser::automatic);
 
 // Incremental (small-on-large) moduli of a pre-deformed network, the current configuration as
 // reference (docs/statics.md "Strained Rayleigh speed"): increments of the nominal stress

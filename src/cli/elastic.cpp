@@ -5,6 +5,7 @@
 #include "cli/common.hpp"
 #include "crnfrac/elastic.hpp"
 #include "crnfrac/error.hpp"
+#include "crnfrac/resistance.hpp"
 #include "crnfrac/sample_io.hpp"
 
 namespace crnfrac::cli {
@@ -41,6 +42,7 @@ void add_elastic(CLI::App& app) {
     double strain = 1e-4;
     double strain_xx = 0.0, strain_yy = 0.0;
     bool json = false;
+    std::string minimiser = "auto";
   };
   auto opt = std::make_shared<Options>();
   add_input_file(cmd, opt->input, "torus sample file (H5MD), periodic in x and y");
@@ -51,12 +53,16 @@ void add_elastic(CLI::App& app) {
                              "is 0), for the incremental moduli and the strained Rayleigh speed along x")->check(finite);
   auto* yy = cmd->add_option("--strain-yy", opt->strain_yy, "pre-strain along y (a fracture strip at Delta: Delta/W)")->check(finite);
   cmd->add_flag("--json", opt->json, "print a JSON record");
+  cmd->add_option("--minimiser", opt->minimiser, "fire, newton (Newton-Krylov, PETSc), or auto (newton above 200000 atoms)")
+      ->capture_default_str();
   cmd->callback([opt, xx, yy] {
     validate(opt->model);
     const Sample sample = read_sample(opt->input);
     if (!(sample.network.box.periodic[0] && sample.network.box.periodic[1]))
       throw InputError(opt->input + ": elastic constants need a sample periodic in x and y (make a torus, e.g. --periodic-y)");
-    const ElasticConstants measured = measure_elastic(sample.network, opt->model, opt->strain);
+    const Minimiser minimiser = parse_minimiser(opt->minimiser, "--minimiser");
+    if (uses_newton(minimiser, sample.network.atom_count())) petsc_initialize();
+    const ElasticConstants measured = measure_elastic(sample.network, opt->model, opt->strain, MPI_COMM_SELF, {}, minimiser);
     const bool honeycomb = made_by(sample.parameters, "honeycomb");
     const ElasticConstants closed = honeycomb_elastic(opt->model);
     const bool strained = xx->count() > 0 || yy->count() > 0;

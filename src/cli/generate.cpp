@@ -7,7 +7,9 @@
 #include "crnfrac/crn.hpp"
 #include "crnfrac/elastic.hpp"
 #include "crnfrac/error.hpp"
+#include "crnfrac/newton_relax.hpp"
 #include "crnfrac/parallel.hpp"
+#include "crnfrac/resistance.hpp"
 #include "crnfrac/rings.hpp"
 #include "crnfrac/sample_io.hpp"
 
@@ -16,7 +18,7 @@ namespace crnfrac::cli {
 namespace {
 
 struct GenerateOptions {
-  std::string deck, output, checkpoint;
+  std::string deck, output, checkpoint, minimiser = "auto";
   Model model;
   int width = 0, length = 0, min_ring = 0, max_ring = 0, local_radius = 0;
   std::uint64_t seed = 0;
@@ -88,6 +90,9 @@ void add_generate(CLI::App& app) {
   add_model_options(cmd, opt->model);
   cmd->add_flag("--periodic-y", opt->periodic_y, "write the torus instead of the fracture strip");
   cmd->add_flag("!--no-elastic", opt->elastic, "skip measuring B, mu, c_R of the torus");
+  cmd->add_option("--minimiser", opt->minimiser,
+                  "closing and elastic relaxations: fire, newton (Newton-Krylov, PETSc), or auto (newton above 200000 atoms)")
+      ->capture_default_str();
   cmd->add_option("--checkpoint", opt->checkpoint, "checkpoint file (default: OUTPUT.checkpoint)");
   cmd->add_option("--checkpoint-seconds", opt->checkpoint_seconds, "wall time between checkpoints")
       ->capture_default_str()->check(positive);
@@ -113,7 +118,10 @@ void add_generate(CLI::App& app) {
     if (given("--k-theta")) model.k_theta = opt->model.k_theta;
     if (given("--break-ratio")) model.break_ratio = opt->model.break_ratio;
     if (given("--mass")) model.mass = opt->model.mass;
+    const Minimiser minimiser = parse_minimiser(opt->minimiser, "--minimiser");
+    options.closing_minimiser = minimiser;
     validate(options, model);  // on every rank, before any rank starts work
+    if (uses_newton(minimiser, static_cast<std::size_t>(options.width) * options.length)) petsc_initialize();
 
     CrnRun run;
     run.checkpoint = opt->checkpoint.empty() ? opt->output + ".checkpoint" : opt->checkpoint;
@@ -132,7 +140,7 @@ void add_generate(CLI::App& app) {
     if (opt->elastic) {
       if (run.progress && is_root())
         run.progress(fmt::format("generate: measuring the elastic constants of the torus (B, mu, c_R) on {} ranks", mpi_size()));
-      elastic = measure_elastic(result.torus, model, 1e-4, MPI_COMM_WORLD, is_root() ? run.progress : nullptr);
+      elastic = measure_elastic(result.torus, model, 1e-4, MPI_COMM_WORLD, is_root() ? run.progress : nullptr, minimiser);
     }
     const double elastic_seconds = MPI_Wtime() - elastic_start, elastic_cpu = process_cpu_seconds() - elastic_cpu_start;
     on_root([&] {
@@ -163,9 +171,12 @@ void add_generate(CLI::App& app) {
                  quality.rms_angle_deviation_deg);
       const auto attempts = std::get<std::int64_t>(params["attempts"]);
       fmt::print(stderr, "timing (rank 0 of {}): monte carlo {:.1f} s wall, {:.1f} s cpu ({:.1f} s in tile relaxations), {} attempts, "
-                 "{:.0f} attempts/s wall; generation {:.1f} s wall, {:.1f} s cpu; elastic constants {:.1f} s wall, {:.1f} s cpu\n",
+                 "{:.0f} attempts/s wall; long-bond pass {:.1f} s wall, {:.1f} s cpu; closing relaxation {:.1f} s wall, {:.1f} s cpu; "
+                 "generation {:.1f} s wall, {:.1f} s cpu; elastic constants {:.1f} s wall, {:.1f} s cpu\n",
                  mpi_size(), result.mc_seconds, result.mc_cpu_seconds, result.tile_relax_cpu_seconds, attempts,
-                 attempts / std::max(result.mc_seconds, 1e-9), result.seconds, result.cpu_seconds, elastic_seconds, elastic_cpu);
+                 attempts / std::max(result.mc_seconds, 1e-9), result.pass_seconds - result.mc_seconds,
+                 result.pass_cpu_seconds - result.mc_cpu_seconds, result.seconds - result.pass_seconds,
+                 result.cpu_seconds - result.pass_cpu_seconds, result.seconds, result.cpu_seconds, elastic_seconds, elastic_cpu);
     });
   });
 }

@@ -23,6 +23,8 @@ expect_input_error "width not a multiple of 4" --width 30 --length 40
 expect_input_error "torus smaller than the relaxation region" --width 8 --length 6
 expect_input_error "3-rings" --width 40 --length 32 --min-ring 3
 expect_input_error "max ring below 7" --width 40 --length 32 --max-ring 6
+expect_input_error "unknown minimiser" --width 40 --length 32 --minimiser lbfgs
+grep -q 'minimiser "lbfgs": allowed are auto, fire, newton' stderr.txt || fail "minimiser: $(cat stderr.txt)"
 
 printf '[schedule]\nkT_finall = 0.01\n' >typo.toml
 expect_input_error "unknown deck key" typo.toml
