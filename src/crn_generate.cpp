@@ -466,9 +466,9 @@ NewtonReport close(Generation& g, CrnResult& result, const Model& model) {
   result.final_relax = minimise(result.torus, derive_angles(result.torus), model,
                                 {.force_tolerance = o.final_force_tolerance, .relax_box = true},
                                 newton ? Minimiser::newton : Minimiser::fire, &report);
-  g.progress(fmt::format("generate: relaxed: {} Newton steps ({} CG iterations), {} box steps, {} FIRE steps; "
+  g.progress(fmt::format("generate: relaxed: {} Newton steps ({} CG solves, {} iterations), {} box steps, {} FIRE steps; "
                          "max force {:.3g}; {:.0f} s",
-                         report.newton_steps, report.linear_iterations, report.box_steps, result.final_relax.steps,
+                         report.newton_steps, report.linear_solves, report.linear_iterations, report.box_steps, result.final_relax.steps,
                          result.final_relax.max_force, g.clocks.seconds()));
   return report;
 }

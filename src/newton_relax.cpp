@@ -217,16 +217,26 @@ private:
       b[2 * i + 1] = i == 0 ? 0.0 : force[i].y;
     }
     CRNFRAC_PETSC(VecRestoreArray(b_, &b));
-    CRNFRAC_PETSC(KSPSetOperators(ksp_, H_, H_));
-    // Inexact Newton: 1e-6 of the residual, and no finer than a tenth of the tolerance.
-    CRNFRAC_PETSC(KSPSetTolerances(ksp_, 1e-6, 0.1 * tolerance, PETSC_DEFAULT, 5000));
-    CRNFRAC_PETSC(KSPSolve(ksp_, b_, x_));
-    KSPConvergedReason reason;
-    PetscInt iterations = 0;
-    CRNFRAC_PETSC(KSPGetConvergedReason(ksp_, &reason));
-    CRNFRAC_PETSC(KSPGetIterationNumber(ksp_, &iterations));
-    report.linear_iterations += static_cast<int>(iterations);
-    if (reason <= 0) return false;
+    // Inexact Newton: the residual down by the factor that would bring the largest force to a
+    // tenth of the tolerance if the energy were quadratic, within [1e-10, 1e-3].
+    const double fmax = max_norm(force);
+    CRNFRAC_PETSC(KSPSetTolerances(ksp_, std::clamp(0.1 * tolerance / fmax, 1e-10, 1e-3), 0.1 * tolerance, PETSC_DEFAULT, 5000));
+    // The multigrid hierarchy is built once and kept while CG converges with it (the Hessian
+    // changes little from step to step); it is rebuilt once if CG fails.
+    for (bool rebuilt = !has_preconditioner_;; rebuilt = true) {
+      CRNFRAC_PETSC(KSPSetOperators(ksp_, H_, H_));
+      CRNFRAC_PETSC(KSPSetReusePreconditioner(ksp_, rebuilt ? PETSC_FALSE : PETSC_TRUE));
+      CRNFRAC_PETSC(KSPSolve(ksp_, b_, x_));
+      has_preconditioner_ = true;
+      KSPConvergedReason reason;
+      PetscInt iterations = 0;
+      CRNFRAC_PETSC(KSPGetConvergedReason(ksp_, &reason));
+      CRNFRAC_PETSC(KSPGetIterationNumber(ksp_, &iterations));
+      report.linear_iterations += static_cast<int>(iterations);
+      ++report.linear_solves;
+      if (reason > 0) break;
+      if (rebuilt) return false;
+    }
     const PetscScalar* x = nullptr;
     CRNFRAC_PETSC(VecGetArrayRead(x_, &x));
     step.resize(force.size());
@@ -237,6 +247,7 @@ private:
 
   const std::vector<Angle>& angles_;
   const Model& model_;
+  bool has_preconditioner_ = false;
   Mat H_ = nullptr;
   Vec x_ = nullptr, b_ = nullptr;
   KSP ksp_ = nullptr;
@@ -313,6 +324,7 @@ NewtonReport newton_relax(Network& net, const std::vector<Angle>& angles, const 
     if (!solver.relax_atoms(probe, tol, ignored)) return report;
     report.newton_steps += ignored.newton_steps;
     report.linear_iterations += ignored.linear_iterations;
+    report.linear_solves += ignored.linear_solves;
     const std::array<double, 3> gp = virial(probe);
     for (int k = 0; k < 3; ++k) K[k][l] = -(gp[k] * std::sqrt(probe.box.area()) - g[k] * std::sqrt(net.box.area())) / kProbe;
   }

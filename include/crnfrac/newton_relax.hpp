@@ -33,6 +33,7 @@ std::vector<HessianEntry> hessian_entries(const Network& net, const std::vector<
 
 struct NewtonReport {
   int newton_steps = 0;   // Newton steps on the atoms (all fixed-box solves together)
+  int linear_solves = 0;      // CG solves (a Newton step takes one, two if the kept multigrid failed)
   int linear_iterations = 0;  // conjugate-gradient iterations, all solves
   int box_steps = 0;      // outer box updates
   bool converged = false; // max force and box forces below the tolerance
