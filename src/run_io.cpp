@@ -656,13 +656,8 @@ RunRecord read_run_record(const std::string& path) {
   RunRecord r;
   const bool window = h5::exists(file, "/window/break_time");
   const std::string history = window ? "/window" : "/connectivity";
-  r.reference = read_network(file, path, window ? "/window/reference" : "/particles/reference");
-  if (window) {
-    const auto bonds = h5::read_integers(file, "/window/bonds", path);
-    r.reference.bonds.resize(bonds.size() / 2);
-    for (std::size_t b = 0; b < r.reference.bonds.size(); ++b)
-      r.reference.bonds[b] = {static_cast<std::int32_t>(bonds[2 * b]), static_cast<std::int32_t>(bonds[2 * b + 1])};
-  }
+  r.reference = window ? read_network(file, path, "/window/reference", "/window/bonds")
+                       : read_network(file, path, "/particles/reference");
   r.parameters = read_parameters(file, path);
   r.break_time = h5::read_doubles(file, history + "/break_time", path);
   for (auto s : h5::read_integers(file, history + "/seed", path)) r.seed.push_back(static_cast<std::uint8_t>(s != 0));

@@ -113,7 +113,7 @@ void write_sample(const std::string& path, const Network& net, const Parameters&
   });
 }
 
-Network read_network(hid_t file, const std::string& path, const std::string& particles) {
+Network read_network(hid_t file, const std::string& path, const std::string& particles, const std::string& bonds_path) {
   Network net;
 
   const auto pos_shape = h5::shape(file, particles + "/position", path);
@@ -146,11 +146,11 @@ Network read_network(hid_t file, const std::string& path, const std::string& par
     }
   }
 
-  const auto bond_shape = h5::shape(file, "/connectivity/bonds", path);
+  const auto bond_shape = h5::shape(file, bonds_path, path);
   if (bond_shape.size() != 2 || bond_shape[1] != 2)
-    throw InputError(fmt::format("{}: /connectivity/bonds must be an M x 2 dataset", path));
+    throw InputError(fmt::format("{}: {} must be an M x 2 dataset", path, bonds_path));
   if (bond_shape[0] == 0) throw InputError(fmt::format("{}: the sample has no bonds", path));
-  const auto bonds = h5::read_integers(file, "/connectivity/bonds", path);
+  const auto bonds = h5::read_integers(file, bonds_path, path);
   net.bonds.resize(bond_shape[0]);
   for (std::size_t b = 0; b < net.bonds.size(); ++b) {
     for (int k = 0; k < 2; ++k) {

@@ -121,5 +121,19 @@ TEST(MovingWindow, BitwiseOnAnyRankCountAndAcrossARestart) {
   EXPECT_TRUE(ok);
 }
 
+// A window run stopped before its first shift: its unrolled history (the strip without the buffer
+// slab) is read with its own bonds, not the strip's, so the run summarises.
+TEST(MovingWindow, RunStoppedBeforeTheFirstShiftIsReadWithItsOwnBonds) {
+  const FractureResult w = run_fracture(window_config(1.5, 500), testing::honeycomb_strip(kWidth, kWindowLength),
+                                        honeycomb_elastic(Model{}), "unshifted.h5", false, MPI_COMM_WORLD);
+  ASSERT_EQ(w.window_shifts, 0);
+  MPI_Barrier(MPI_COMM_WORLD);
+  if (!is_root()) return;
+  const RunRecord r = read_run_record("unshifted.h5");
+  const Network strip = testing::honeycomb_strip(kWidth, kWindowLength).network;
+  EXPECT_LT(r.reference.atom_count(), strip.atom_count());  // the buffer slab is left out
+  EXPECT_EQ(r.break_time.size(), r.reference.bond_count());
+}
+
 }  // namespace
 }  // namespace crnfrac

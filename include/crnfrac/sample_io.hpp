@@ -28,9 +28,11 @@ void write_sample(const std::string& path, const Network& net, const Parameters&
 // (time-dependent /particles/network/position) is refused as such.
 Sample read_sample(const std::string& path);
 bool is_run_file(hid_t file);  // H5MD time-dependent positions: written by crnfrac fracture
-// The pieces of read_sample: a network from <group>/{position,box,grip} and /connectivity/bonds
-// (a run file keeps its unstrained strip under /particles/reference), and /parameters.
-Network read_network(hid_t file, const std::string& path, const std::string& group = "/particles/network");
+// The pieces of read_sample: a network from <group>/{position,box,grip} and its bonds (a run file
+// keeps its unstrained strip under /particles/reference, a window run its unrolled strip under
+// /window/reference with /window/bonds), and /parameters.
+Network read_network(hid_t file, const std::string& path, const std::string& group = "/particles/network",
+                     const std::string& bonds_path = "/connectivity/bonds");
 Parameters read_parameters(hid_t file, const std::string& path);
 
 // H5MD pieces shared by every crnfrac file.
